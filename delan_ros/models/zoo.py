@@ -42,6 +42,9 @@ class ModelConfig:
     #                          the nominal model first; none: DeLaN from scratch
     kin_prior: str = "residual"  # residual: kinematics / J = nominal (Pinocchio) + learned residual;
     #                              pretrain: learned head pre-trained on the kinematic loss; none
+    blackbox_skip: str = "coulomb"  # delan-ffnn / smm-c black box = MLP(x) + W x_skip, W started from
+    #                                 least squares: coulomb: x_skip = [x, tanh(qd / 0.01)]; linear:
+    #                                 x_skip = x; none: MLP only (model files from before the skip)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -51,6 +54,8 @@ class ModelConfig:
         known = {k: v for k, v in raw.items() if k in cls.__dataclass_fields__}
         if raw and "presliding_play" not in raw:  # files from before the play operator
             known["presliding_play"] = 0.0
+        if raw and "blackbox_skip" not in raw:  # files from before the black-box skip path
+            known["blackbox_skip"] = "none"
         for key in ("hidden", "kin_hidden", "blackbox_hidden"):
             if key in known:
                 known[key] = tuple(known[key])
@@ -59,6 +64,8 @@ class ModelConfig:
 
 PRIORS = ("residual", "init", "none")
 KIN_PRIORS = ("residual", "pretrain", "none")
+BLACKBOX_SKIPS = ("coulomb", "linear", "none")
+COULOMB_VELOCITY = 0.01  # velocity scale of the skip path's tanh(qd / v) column [rad/s] (as delan)
 
 
 @dataclass
@@ -149,12 +156,19 @@ class ZooModel(nn.Module):
                 with torch.no_grad():
                     self.knet.get_parameter(f"b{self.knet.n_layers - 1}")[3:9] = torch.tensor(
                         [1.0, 0, 0, 0, 1.0, 0], dtype=torch.float64)
+        if config.blackbox_skip not in BLACKBOX_SKIPS:
+            raise ValueError(f"unknown black-box skip '{config.blackbox_skip}' "
+                             f"(known: {', '.join(BLACKBOX_SKIPS)})")
         if spec.residual:
             self.res = MLPParams([4 * n, *config.blackbox_hidden, n], zero_last=True, generator=gen)
         if spec.dissipation == "matrix":
             self.dnet = MLPParams([3 * n, *config.hidden, n_cholesky(n)], generator=gen)
         if spec.dissipation == "blackbox":
             self.dnet = MLPParams([3 * n, *config.blackbox_hidden, n], zero_last=True, generator=gen)
+        key = self.blackbox_key
+        if key is not None and config.blackbox_skip != "none":  # skip weights start at 0 (then LS)
+            d_in = (4 if spec.residual else 3) * n + (n if config.blackbox_skip == "coulomb" else 0)
+            self.register_parameter(f"{key}_lin", _param(np.zeros((n, d_in))))
         if spec.input_matrix:
             self.bnet = MLPParams([2 * n, *config.hidden, n * n], zero_last=True, generator=gen)
 
@@ -184,6 +198,28 @@ class ZooModel(nn.Module):
         if self.spec.external != "none" and self.config.kin_prior == "residual":
             return self.spec.external
         return "none"
+
+    @property
+    def blackbox_key(self) -> str | None:
+        """Name of the black-box torque net with a linear skip path ("res", "dnet") or None."""
+        if self.spec.residual:
+            return "res"
+        return "dnet" if self.spec.dissipation == "blackbox" else None
+
+    def blackbox(self, xp: Any, P: Params, x: Array, qd: Array) -> Array:
+        """Black-box torque (N, n) in units of ``tau_scale``: MLP(x) + W_lin x_skip.
+
+        The skip path is a linear map of the net's own inputs x (normalised; "coulomb": plus
+        tanh(qd / 0.01)); least squares starts it at viscous friction (+ armature for the residual
+        net, + Coulomb). It is zero (absent) for files from before it (``blackbox_skip = "none"``).
+        """
+        key = self.blackbox_key
+        y, _ = mlp(xp, P, key, getattr(self, key).n_layers, x, None, self.config.activation)
+        if self.config.blackbox_skip == "none":
+            return y
+        if self.config.blackbox_skip == "coulomb":
+            x = xp.concatenate([x, xp.tanh(qd / COULOMB_VELOCITY)], -1)
+        return y + x @ P[f"{key}_lin"].swapaxes(0, 1)
 
     @property
     def uses_presliding(self) -> bool:
@@ -288,8 +324,7 @@ class ZooModel(nn.Module):
             friction = friction + P["offset"] * self.drive_gain(xp, P)  # current offset [A]
         if spec.residual:
             x = xp.concatenate([feat, qd / P["qd_std"], qdd / P["qdd_std"]], -1)
-            res, _ = mlp(xp, P, "res", self.res.n_layers, x, None, act)
-            friction = friction + res * P["tau_scale"]
+            friction = friction + self.blackbox(xp, P, x, qd) * P["tau_scale"]
         if spec.dissipation == "matrix":  # D(q, qd) PSD: damping that may depend on the speed
             x = xp.concatenate([feat, qd / P["qd_std"]], -1)
             d, _ = mlp(xp, P, "dnet", self.dnet.n_layers, x, None, act)
@@ -298,8 +333,7 @@ class ZooModel(nn.Module):
             friction = friction + (D @ (qd / P["qd_std"])[..., None])[..., 0] * P["tau_scale"]
         if spec.dissipation == "blackbox":
             x = xp.concatenate([feat, qd / P["qd_std"]], -1)
-            fd, _ = mlp(xp, P, "dnet", self.dnet.n_layers, x, None, act)
-            friction = friction + fd * P["tau_scale"]
+            friction = friction + self.blackbox(xp, P, x, qd) * P["tau_scale"]
         external = zero
         if spec.external != "none":
             kin = self.kinematic_terms(xp, P, q, feat=(feat, dfeat), nominal=nominal)

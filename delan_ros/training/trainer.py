@@ -174,6 +174,8 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
     from delan_ros.models.networks import inverse_softplus
 
     spec = net.spec
+    if net.blackbox_key is not None:
+        return init_blackbox_skip_least_squares(net, robot, ds)
     if spec.friction == "none" and spec.dissipation != "matrix":
         return {}
     P = net.numpy_params()
@@ -223,6 +225,60 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
                 for k, key in enumerate(("armature", "viscous", "t_dir", "t_rev", "t_s", "t_p")):
                     coefs.setdefault(key, []).append(float(x[k]))
     log.info("friction least-squares initialisation: %s", coefs)
+    return coefs
+
+
+def init_blackbox_skip_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset
+                                     ) -> dict[str, list[float]]:
+    """Start the linear skip path of a black-box torque net (delan-ffnn, smm-c) from least squares.
+
+    Per joint, gain * i - tau_rb,nominal = I_a qdd [residual net only] + b qd [+ f_c tanh(qd / 0.01)]
+    + offset (all but the offset >= 0, scipy nnls) on the net's own inputs: the classic viscous,
+    reflected-armature and Coulomb identification. Only the diagonal skip entries and the net's
+    output bias (offset) are set; the MLP itself stays at zero and learns the rest.
+    """
+    from scipy.optimize import nnls
+
+    from delan_ros.models.zoo import COULOMB_VELOCITY
+
+    cfg, key, n = net.config, net.blackbox_key, net.n
+    if cfg.blackbox_skip == "none":
+        return {}
+    P = net.numpy_params()
+    rng = np.random.default_rng(0)
+    idx = rng.choice(len(ds), min(len(ds), 20000), replace=False)
+    q, qd, qdd = ds.q[idx], ds.qd[idx], ds.qdd[idx]
+    target = ds.current[idx] * P["gain0"] - robot.rnea_batch(q, qd, qdd)
+    ones = np.ones(len(idx))
+    coulomb = cfg.blackbox_skip == "coulomb"
+    acc = net.spec.residual  # the residual net sees qdd (input columns 3n..4n)
+    W = torch.zeros(n, net.get_parameter(f"{key}_lin").shape[1], dtype=torch.float64)
+    bias = torch.zeros(n, dtype=torch.float64)
+    coefs: dict[str, list[float]] = {"joint": list(range(n))}
+    for j in range(n):
+        cols = ([qdd[:, j]] if acc else []) + [qd[:, j]] + \
+            ([np.tanh(qd[:, j] / COULOMB_VELOCITY)] if coulomb else []) + [ones, -ones]
+        A = np.stack(cols, 1)
+        scale = np.maximum(np.abs(A).max(0), 1e-9)
+        x, _ = nnls(A / scale, target[:, j], maxiter=2000)
+        x = list(x / scale)
+        ts = P["tau_scale"][j]
+        if acc:
+            armature = x.pop(0)
+            W[j, 3 * n + j] = armature * P["qdd_std"][j] / ts
+            coefs.setdefault("armature", []).append(float(armature))
+        W[j, 2 * n + j] = x[0] * P["qd_std"][j] / ts
+        coefs.setdefault("viscous", []).append(float(x[0]))
+        if coulomb:
+            W[j, (4 if acc else 3) * n + j] = x[1] / ts
+            coefs.setdefault("coulomb", []).append(float(x[1]))
+        bias[j] = (x[-2] - x[-1]) / ts
+        coefs.setdefault("offset", []).append(float(x[-2] - x[-1]))
+    mlp = getattr(net, key)
+    with torch.no_grad():
+        net.get_parameter(f"{key}_lin").copy_(W)
+        mlp.get_parameter(f"b{mlp.n_layers - 1}").copy_(bias)
+    log.info("black-box skip least-squares initialisation: %s", coefs)
     return coefs
 
 

@@ -66,6 +66,27 @@ def test_model_file_round_trip_and_identity(tmp_path: Path) -> None:
         load_model(bad)
 
 
+@pytest.mark.parametrize("name", ["smm-c", "delan-ffnn"])
+def test_model_file_from_before_the_blackbox_skip_loads_without_it(tmp_path: Path, name: str) -> None:
+    path, model = _saved(tmp_path, name)
+    key = f"{model.net.blackbox_key}_lin"
+    raw = torch.load(path, weights_only=True)
+    assert model.net.config.blackbox_skip == "coulomb" and key in raw["state_dict"]
+    del raw["model_config"]["blackbox_skip"], raw["state_dict"][key]  # as written before the skip
+    torch.save(raw, path)
+    loaded = load_model(path, robot="ur10e")
+    assert loaded.net.config.blackbox_skip == "none" and key not in loaded.net.state_dict()
+    rng = np.random.default_rng(1)
+    q, qd, qdd = (rng.normal(size=(5, 6)) for _ in range(3))
+    with_skip = model.predict(q, qd, qdd).current
+    with torch.no_grad():
+        model.net.get_parameter(key).zero_()  # a zero skip is the old model
+    zero = TrainedModel(model.net, robot="ur10e", joint_names=model.joint_names, robot_model=load_robot("ur10e"))
+    np.testing.assert_allclose(loaded.predict(q, qd, qdd).current, zero.predict(q, qd, qdd).current,
+                               rtol=1e-12, atol=1e-12)
+    assert not np.allclose(with_skip, zero.predict(q, qd, qdd).current)
+
+
 def test_nominal_model_matches_rnea_and_bad_input() -> None:
     robot = load_robot("ur10e")
     model = NominalModel(robot)
