@@ -36,22 +36,15 @@ def _config(name: str, **model: object) -> TrainConfig:
                        threads=1, model_config=ModelConfig(**{**SMALL, **model}))  # type: ignore[arg-type]
 
 
-_BLACKBOX_SHORTFALL = pytest.mark.xfail(
-    reason="known shortfall: the black-box dissipative net of this baseline learns the viscous friction "
-    "of the small CI data set only to R2 ~0.93 (wrist 2 ~0.85) on held-out runs; see docs/models.md",
-    strict=False)
-PHYSICS = [pytest.param(n, marks=_BLACKBOX_SHORTFALL) if n in ("smm-c", "delan-ffnn") else n
-           for n, s in MODELS.items() if s.rigid]
+PHYSICS = [n for n, s in MODELS.items() if s.rigid]
 
 
 @pytest.mark.parametrize("name", PHYSICS)
 def test_physics_model_learns_nominal_data(name, robot, data) -> None:
     train, test = data
-    cfg = _config(name)
-    if name in ("smm-c", "delan-ffnn"):  # their black-box dissipative nets start at zero
-        cfg.epochs, cfg.lr = 15, 3e-3
-    result = train_model(train, cfg, robot)
+    result = train_model(train, _config(name), robot)
     score = evaluate_dataset(result.model, test)
+    print(f"{name}: held-out R2 {score.r2_mean:.4f} per joint {np.round(score.r2, 4).tolist()}")
     assert score.r2_mean > 0.99, (name, score.r2)
     assert result.history and result.metrics["validation"]["r2_mean"] > 0.99
 
