@@ -6,7 +6,8 @@ predict *motor currents* (the UR has no joint torque sensors): models without mo
 nominal drive gain (params/*.yaml) as a fixed current-to-torque map. Ours, on top of the papers
 (see docs/models.md): the nominal Pinocchio model is a structural prior, H = H_nom + L L^T,
 g = g_nom + dV/dq, c = c_nom + c(L) (``ModelConfig.prior = "residual"``; kinematics / J likewise,
-``kin_prior``); friction parameters start from a least-squares fit; the motor models add a
+``kin_prior``); friction parameters (and the linear skip path of the black-box nets of delan-ffnn
+and smm-c) start from a least-squares fit; the motor models add a
 micro-motion stiction and a presliding (direction-memory) term, see :mod:`delan_ros.models.motor`.
 """
 
@@ -46,14 +47,18 @@ MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (
               "no external force", friction="simple"),
     ModelSpec("delan-ffnn", "Wu et al. 2024 (DeLaN + FFNN)",
               "rigid body + black-box residual torque net(q, qd, qdd) for all non-conservative "
-              "effects; nominal drive gain; no external force", residual=True),
+              "effects (MLP + linear skip path on its inputs and tanh(qd / 0.01), the skip started "
+              "from least squares: viscous, armature, Coulomb); nominal drive gain; no external "
+              "force", residual=True),
     ModelSpec("lnn", "Liu et al. 2024 (Lagrangian model with dissipation and input matrix)",
               "rigid body + learned PSD damping matrix D(q, qd) qd + learned input matrix B(q) "
               "(tau = B(q) * gain * i); no explicit Coulomb term, no external force",
               dissipation="matrix", input_matrix=True),
     ModelSpec("smm-c", "Gupta et al. 2020 (structured mechanical model, control-affine)",
-              "rigid body + black-box dissipative force net(q, qd) + control-affine input matrix "
-              "B(q); no external force", dissipation="blackbox", input_matrix=True),
+              "rigid body + black-box dissipative force net(q, qd) (MLP + linear skip path on its "
+              "inputs and tanh(qd / 0.01), the skip started from least squares: viscous, Coulomb) "
+              "+ control-affine input matrix B(q); no external force", dissipation="blackbox",
+              input_matrix=True),
     ModelSpec("delan-motor", "Sun et al. 2025, section 3.1 (DeLaN-motor)",
               "rigid body + motor dynamics: learned r, k_t, asymmetric Coulomb (Eq. 8-9), viscous, "
               "learned tanh velocity scale, rotor armature, current offset, presliding memory; no "
