@@ -3,7 +3,8 @@
 Compares every zoo model's autograd-free numpy inference (the fused path of
 :mod:`delan_ros.models.fast` where a model has one) with baselines run in the same process: the
 generic reference path (``<name>[reference]``: :meth:`ZooModel.terms` with numpy, the previous
-implementation), a *naive autograd* DeLaN-MKF (the usual implementation: dH/dq, g and J by
+implementation), the fused path with float64 batches (``<name>[float64]``; the default runs the
+networks and the nominal prior of batches in float32), a *naive autograd* DeLaN-MKF (the usual implementation: dH/dq, g and J by
 ``torch.autograd.grad`` on the networks, one backward per output entry), the nominal Pinocchio
 model and the vectorised nominal terms. ``batch*_us`` is the median of 5 rounds of wall-clock
 time per sample, ``batch*_cpu_us`` the best round of process CPU time per sample (the cost of the
@@ -167,8 +168,9 @@ def run_bench(models: Sequence[str] | None = None, robot: str = "ur10e", *,
     names = list(models) if models else list(MODELS)
     report: dict[str, Any] = {"inference": {}, "training": {}, "threads": 1,
                               "device": f"CPU ({os.cpu_count()} cores visible), numpy inference",
-                              "baselines": ["<model>[reference]", "naive-autograd-delan-mkf",
-                                            "nominal-pinocchio", "nominal-vectorised"],
+                              "baselines": ["<model>[reference]", "<model>[float64]",
+                                            "naive-autograd-delan-mkf", "nominal-pinocchio",
+                                            "nominal-vectorised", "nominal-vectorised[float32]"],
                               "targets_us": {"batch1_us": 100.0, "batch1000_us": 5.0},
                               "load_average_start": list(os.getloadavg())}
     batches = {1: _inputs(1), 1000: _inputs(1000)}
@@ -182,6 +184,8 @@ def run_bench(models: Sequence[str] | None = None, robot: str = "ur10e", *,
             model = TrainedModel(_make(name, robot_model), robot=robot_model.name,
                                  joint_names=robot_model.joint_names, robot_model=robot_model)
             report["inference"][f"{name}[reference]"] = _row(model.predict_reference, batches, min_seconds)
+            model.batch_float32 = False  # the fused path with float64 batches
+            report["inference"][f"{name}[float64]"] = _row(model.predict, batches, min_seconds)
     for name in ("delan-mkf", "delan-mjf"):  # the same heads without the Pinocchio prior calls
         if name in names:
             net = _make(name, robot_model, ModelConfig(prior="init", kin_prior="pretrain"))
@@ -190,9 +194,12 @@ def run_bench(models: Sequence[str] | None = None, robot: str = "ur10e", *,
     naive = NaiveAutogradMKF(_make("delan-mkf", robot_model), robot_model)
     nominal = NominalModel(robot_model)
     vectorised = BatchNominal(robot_model)
+    f32 = lambda x: np.atleast_2d(x).astype(np.float32)  # noqa: E731
     for label, fn in (("naive-autograd-delan-mkf", naive.predict), ("nominal-pinocchio", nominal.predict),
                       ("nominal-vectorised", lambda q, qd, qdd, w: vectorised.terms(
-                          np.atleast_2d(q), np.atleast_2d(qd), kinematics="kf"))):
+                          np.atleast_2d(q), np.atleast_2d(qd), kinematics="kf")),
+                      ("nominal-vectorised[float32]", lambda q, qd, qdd, w: vectorised.terms(
+                          f32(q), f32(qd), kinematics="kf"))):
         report["inference"][label] = _row(fn, batches, min_seconds)
     report["load_average_end"] = list(os.getloadavg())
     if training:

@@ -13,6 +13,9 @@ Computes exactly what :meth:`delan_ros.models.zoo.ZooModel.terms` computes (test
 * the nominal prior comes from :func:`nominal_terms_one` (Pinocchio, one sample), the Pinocchio
   loop (small batches) or the vectorised :class:`~delan_ros.models.nominal_batch.BatchNominal`
   (tool0 pose + Jacobian from ``BATCH_NOMINAL_MIN`` samples, rigid-body terms from ``BATCH_RIGID_MIN``);
+* batches of ``FLOAT32_MIN_BATCH`` rows or more run the networks and the vectorised nominal prior in
+  float32 (``batch_float32``, the default; 1.5x faster, current error ~1e-6 A), the assembly and
+  the physics in float64; one sample always runs in float64;
 * constant matrices (softplus of constrained parameters, split weights, gains) are cached, and
   :func:`keep_heap_memory` stops glibc from page-faulting the batch temporaries in on every call.
 
@@ -40,6 +43,7 @@ log = logging.getLogger(__name__)
 
 BATCH_NOMINAL_MIN = 128  # from here on, the vectorised tool0 pose + Jacobian beat the Pinocchio loop
 BATCH_RIGID_MIN = 512  # and the vectorised rigid-body terms (measured on one core, docs/models.md)
+FLOAT32_MIN_BATCH = 64  # from here on the networks run in float32 (when FastPredictor.batch_float32)
 
 
 _MALLOC_TUNED = False
@@ -87,6 +91,13 @@ class _MLP:
         self.b = [P[f"{prefix}.b{k}"] for k in range(n_layers)]
         self.tanh = act == "tanh"
         self.n = n
+        # float32 copies for large batches (see FastPredictor.batch_float32)
+        self._f32 = ([w.astype(np.float32) for w in self.W], [w.astype(np.float32) for w in self.Wt],
+                     [b.astype(np.float32) for b in self.b])
+
+    def _weights(self, dtype: np.dtype) -> tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]]:
+        """(W, W^T, b) in the dtype of the input (float64 or float32)."""
+        return self._f32 if dtype == np.float32 else (self.W, self.Wt, self.b)
 
     def _act_inplace(self, h: np.ndarray) -> np.ndarray:
         """Replace the pre-activation h by the activation; return its derivative."""
@@ -110,7 +121,8 @@ class _MLP:
         das: list[np.ndarray] = []
         last = len(self.Wt) - 1
         Z = X
-        for k, (Wt, b) in enumerate(zip(self.Wt, self.b)):
+        _, Wts, bs = self._weights(X.dtype)
+        for k, (Wt, b) in enumerate(zip(Wts, bs)):
             Y = (Z.reshape(r * N, Z.shape[2]) @ Wt).reshape(r, N, Wt.shape[1])  # one gemm for all rows
             Y[0] += b
             if k == last:
@@ -125,8 +137,9 @@ class _MLP:
     def vjp(self, G: np.ndarray, das: list[np.ndarray], c: np.ndarray, s: np.ndarray) -> np.ndarray:
         """sum_o G[j, :, o] dy_o/dq (r, N, n) for cotangents G (r, N, d_out) of the output (reverse mode)."""
         r, N = G.shape[0], G.shape[1]
+        Ws = self._weights(G.dtype)[0]
         for k in range(len(self.W) - 1, -1, -1):
-            W = self.W[k]
+            W = Ws[k]
             G = (G.reshape(r * N, W.shape[0]) @ W).reshape(r, N, W.shape[1])
             if k > 0:
                 G *= das[k - 1]
@@ -206,7 +219,7 @@ class FastPredictor:
     """Fused inference of one supported zoo model (see :func:`supports`)."""
 
     def __init__(self, net: Any, P: dict[str, np.ndarray], drive_gain: np.ndarray,
-                 robot_model: Any | None) -> None:
+                 robot_model: Any | None, *, batch_float32: bool = True) -> None:
         if not supports(net):
             raise ValueError(f"model '{net.spec.name}' has no fast inference path")
         self.net, self.P, self.spec, self.cfg = net, P, net.spec, net.config
@@ -244,6 +257,7 @@ class FastPredictor:
         self.nominal_kin = net.nominal_kinematics
         self._batch_nominal = None
         self._k = np.arange(n)
+        self.batch_float32 = batch_float32
 
     # -- nominal prior ---------------------------------------------------------------------------
     def nominal(self, q: np.ndarray, qd: np.ndarray, kinematics: str) -> dict[str, np.ndarray]:
@@ -261,7 +275,8 @@ class FastPredictor:
             from delan_ros.models.nominal_batch import BatchNominal
             self._batch_nominal = BatchNominal(self.robot_model)
         rigid = self.nominal_rigid
-        out = self._batch_nominal.terms(q, qd, rigid=rigid and vector_rigid,
+        dtype = np.float32 if self.batch_float32 and N >= FLOAT32_MIN_BATCH else np.float64
+        out = self._batch_nominal.terms(q.astype(dtype), qd.astype(dtype), rigid=rigid and vector_rigid,
                                         kinematics=kinematics if vector_kin else "none")
         if (rigid and not vector_rigid) or (kinematics != "none" and not vector_kin):
             out.update(nominal_terms(self.robot_model, q, qd, rigid=rigid and not vector_rigid,
@@ -288,14 +303,14 @@ class FastPredictor:
             Y = Yall[:1, :, :m + 1]
             y = Y[:, 0]
         else:  # value and the rate along qd (forward), dV/dq and the quadratic term (reverse)
-            c, s = np.cos(q), np.sin(q)
-            X = np.empty((2, N, 2 * n))
-            X[0, :, :n], X[0, :, n:] = c, s
+            dtype = np.float32 if self.batch_float32 and N >= FLOAT32_MIN_BATCH else np.float64
+            X = np.empty((2, N, 2 * n), dtype=dtype)
+            c, s = np.cos(q, out=X[0, :, :n]), np.sin(q, out=X[0, :, n:])  # in the networks' dtype
             np.multiply(s, qd, out=X[1, :, :n])
             X[1, :, :n] *= -1.0
             np.multiply(c, qd, out=X[1, :, n:])
             Y, das = self.lv.forward(X)
-            y, rd = Y[0], Y[1]
+            y, rd = _f64(Y[0]), _f64(Y[1])
         # L and Ldot = sum_k dL/dq_k qd_k (flat row-major)
         ld = y[:, :n]
         sp = softplus(np, ld)
@@ -323,19 +338,19 @@ class FastPredictor:
             half_quad = (dL @ w[:, :, None])[:, :, 0]
             g = self.cfg.potential_scale * Y[:, 1:, m]
         else:  # both as vector-Jacobian products
-            G = np.zeros((2, N, m + 1))
+            G = np.zeros((2, N, m + 1), dtype=dtype)
             G[0, :, :n] = qd * u * sig
             G[0, :, n:m] = qd[:, self.rows] * u[:, self.cols]
             G[1, :, m] = self.cfg.potential_scale
             back = self.lv.vjp(G, das, c, s)
-            half_quad, g = back[0], back[1]
+            half_quad, g = _f64(back[0]), _f64(back[1])
         cor = (Hdot @ qd[:, :, None])[:, :, 0] - half_quad
         if self.armature is not None:
-            H = H + self.armature
+            H += self.armature
         if self.nominal_rigid:
-            H = H + nom["H"]
-            Hdot = Hdot + nom["Hdot"]
-            cor = cor + nom["c"]
+            H += nom["H"]
+            Hdot += nom["Hdot"]
+            cor += nom["c"]
             g = g + nom["g"]
         inertial = (H @ qdd[:, :, None])[:, :, 0]
         tau_rb = inertial + cor + g
@@ -369,7 +384,7 @@ class FastPredictor:
         residual = self.nominal_kin != "none"
         N = x.shape[1]
         if self.spec.external == "jf":
-            jy = kin[:, 0] if kin is not None else self.kin.forward(x)[0][0]
+            jy = kin[:, 0] if kin is not None else _f64(self.kin.forward(x)[0][0])
             J = jy[:, :6 * self.n].reshape(N, 6, self.n)
             if residual:
                 J = J + nom["J_local"]
@@ -380,7 +395,7 @@ class FastPredictor:
         if kin is not None:
             return self._external_kf_one(kin[0], wrench[0], nom)
         Y, das = self.kin.forward(x)
-        ky = Y[0]
+        ky = _f64(Y[0])
         a1, a2 = ky[:, 3:6], ky[:, 6:9]
         n1 = np.sqrt((a1 * a1).sum(1, keepdims=True))
         b1 = a1 / n1
@@ -395,11 +410,11 @@ class FastPredictor:
             R = nom["R"] @ R  # R_nom R_d
         FM = R @ wrench.reshape(N, 2, 3).swapaxes(1, 2)  # (N, 3, 2): [f, m] in the base frame
         mo = wrench[:, 3:]
-        G = np.empty((1, N, 9))
+        G = np.empty((1, N, 9), dtype=x.dtype)
         G[0, :, :3] = FM[:, :, 0]
         G[0, :, 3:6] = (mo[:, 2:] * b2 - (mo[:, 1:2] + pr / n2 * mo[:, :1]) * b3) / n1
         np.multiply(mo[:, :1] / n2, b3, out=G[0, :, 6:])
-        tau = self.kin.vjp(G, das, c, s)[0]
+        tau = _f64(self.kin.vjp(G, das, c, s)[0])
         if residual:
             tau += (FM.swapaxes(1, 2).reshape(N, 1, 6) @ nom["J_base"])[:, 0]
         return -tau
@@ -439,6 +454,11 @@ class FastPredictor:
         # learned part: head derivatives . [f_base, G_a1, G_a2]; nominal part: J_nom^T [f_base, m_base]
         A = np.concatenate([kin[1:, :9], nom["J_base"][0].T], 1)
         return -(A @ np.array(fb + G + fb + mb))[None]
+
+
+def _f64(x: np.ndarray) -> np.ndarray:
+    """x as float64 (no copy when it already is)."""
+    return np.asarray(x, dtype=np.float64)
 
 
 _LEVI_CIVITA = np.zeros((9, 3))  # (a b^T).ravel() @ E = a x b

@@ -19,6 +19,8 @@ test/models/test_fast_inference.py.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pinocchio as pin
 
@@ -80,36 +82,53 @@ class BatchNominal:
         self.gravity = np.array(model.gravity.linear)
         self.armature = np.array(model.armature)
         self._signature = sig
+        self._by_dtype: dict[np.dtype, SimpleNamespace] = {}
+
+    _CONSTANTS = ("R0", "p0", "K", "K2", "axis", "Rf", "pf", "mass", "lever", "inertia", "gravity", "armature")
+
+    def _constants(self, dtype: np.dtype) -> SimpleNamespace:
+        """The model constants cast to the dtype of the computation (float64 or float32)."""
+        dtype = np.dtype(dtype)
+        if dtype not in self._by_dtype:
+            self._by_dtype[dtype] = SimpleNamespace(**{k: getattr(self, k).astype(dtype)
+                                                       for k in self._CONSTANTS})
+        return self._by_dtype[dtype]
 
     def terms(self, q: np.ndarray, qd: np.ndarray, *, rigid: bool = True,
               kinematics: str = "none") -> dict[str, np.ndarray]:
-        """H, Hdot, c, g (rigid) and p, R, J_base (kf) or J_local (jf) for (N, n) float64 arrays."""
+        """H, Hdot, c, g (rigid) and p, R, J_base (kf) or J_local (jf) for (N, n) arrays.
+
+        Computed in the dtype of q: float64, or float32 for speed (relative error ~1e-7).
+        """
         if kinematics not in ("kf", "jf", "none"):
             raise ValueError(f"unknown kinematics '{kinematics}' (kf, jf, none)")
         self._refresh()
+        dtype = np.float32 if q.dtype == np.float32 else np.float64
+        k = self._constants(dtype)
+        q, qd = q.astype(dtype, copy=False), qd.astype(dtype, copy=False)
         N, n = q.shape
         # structure of arrays, samples last: vectors (3, n, N), matrices (3, 3, n, N)
         s, co = np.sin(q.T), 1.0 - np.cos(q.T)
-        oR = np.empty((3, 3, n, N))
-        P = np.empty((3, n, N))
-        W = np.empty((3, n, N))
+        oR = np.empty((3, 3, n, N), dtype)
+        P = np.empty((3, n, N), dtype)
+        W = np.empty((3, n, N), dtype)
         for i in range(n):
             # joint rotation in the parent frame: R0 (I + sin K + (1 - cos) K^2)
-            Rl = self.R0[i][..., None] + s[i] * self.K[i][..., None] + co[i] * self.K2[i][..., None]
+            Rl = k.R0[i][..., None] + s[i] * k.K[i][..., None] + co[i] * k.K2[i][..., None]
             if i == 0:
-                oR[:, :, 0], P[:, 0], W[:, 0] = Rl, self.p0[0][:, None], self.axis[0][:, None]
+                oR[:, :, 0], P[:, 0], W[:, 0] = Rl, k.p0[0][:, None], k.axis[0][:, None]
                 continue
             Rp = oR[:, :, i - 1]
             oR[:, :, i] = _mm(Rp, Rl)
-            P[:, i] = P[:, i - 1] + _mv_const(Rp, self.p0[i])
-            W[:, i] = _mv_const(Rp, self.axis[i])
+            P[:, i] = P[:, i - 1] + _mv_const(Rp, k.p0[i])
+            W[:, i] = _mv_const(Rp, k.axis[i])
         out: dict[str, np.ndarray] = {}
         if rigid:
-            out.update(self._rigid(oR, P, W, qd.T))
+            out.update(self._rigid(k, oR, P, W, qd.T))
         if kinematics != "none":
             Re = oR[:, :, -1]
-            Rt = _mm(Re, self.Rf[..., None])
-            pt = P[:, -1] + _mv_const(Re, self.pf)
+            Rt = _mm(Re, k.Rf[..., None])
+            pt = P[:, -1] + _mv_const(Re, k.pf)
             J = np.concatenate([_cross(W, pt[:, None] - P), W], 0)  # (6, n, N)
             if kinematics == "kf":
                 out.update(p=np.ascontiguousarray(pt.T), R=np.ascontiguousarray(Rt.transpose(2, 0, 1)),
@@ -120,23 +139,23 @@ class BatchNominal:
                 out["J_local"] = np.ascontiguousarray(Jl.transpose(2, 0, 1))
         return out
 
-    def _rigid(self, oR: np.ndarray, P: np.ndarray, W: np.ndarray, qd: np.ndarray
+    def _rigid(self, k: SimpleNamespace, oR: np.ndarray, P: np.ndarray, W: np.ndarray, qd: np.ndarray
                ) -> dict[str, np.ndarray]:
-        m = self.mass[:, None]  # (n, 1)
+        m = k.mass[:, None]  # (n, 1)
         Sl = _cross(P, W)  # linear part of S at the base origin, (3, n, N)
         Vl, Va = _cumsum(Sl * qd), _cumsum(W * qd)
         Sdl = _cross(Va, Sl) + _cross(Vl, W)  # dS/dt = V x S (V_i or V_parent: S x S = 0)
         Sda = _cross(Va, W)
         Al, Aa = _cumsum(Sdl * qd), _cumsum(Sda * qd)
         # body inertias about the base origin: h = m c, J_O = R I R^T - m [c]x^2
-        c = P + _mv_const(oR, self.lever.T)
+        c = P + _mv_const(oR, k.lever.T)
         h = m * c
-        Iw = _mm(_mm(oR, self.inertia.transpose(1, 2, 0)[..., None]), oR.transpose(1, 0, 2, 3))
+        Iw = _mm(_mm(oR, k.inertia.transpose(1, 2, 0)[..., None]), oR.transpose(1, 0, 2, 3))
         c2 = (c * c).sum(0)
         cc = c[:, None] * c[None]
         JO = Iw - m * cc
-        for k in range(3):
-            JO[k, k] += m * c2
+        for a in range(3):
+            JO[a, a] += m * c2
         # time derivatives along qd: cdot = v_O + w x c, Iw' = [w]x Iw - Iw [w]x
         cdot = Vl + _cross(Va, c)
         hd = m * cdot
@@ -144,35 +163,32 @@ class BatchNominal:
         ccd = cdot[:, None] * c[None]
         JOd = WI + WI.transpose(1, 0, 2, 3) - m * (ccd + ccd.transpose(1, 0, 2, 3))
         cd2 = 2.0 * m * (c * cdot).sum(0)
-        for k in range(3):
-            JOd[k, k] += cd2
+        for a in range(3):
+            JOd[a, a] += cd2
         # composites (subtree sums)
         rc = rcm = _subtree
-        Mc = np.cumsum(self.mass[::-1])[::-1][:, None]
+        Mc = np.cumsum(k.mass[::-1])[::-1][:, None]
         hc, Jc, hdc, Jdc = rc(h), rcm(JO), rc(hd), rcm(JOd)
         # F_j = I^c_j S_j and its time derivative
         Fl = Mc * Sl + _cross(W, hc)
         Fa = _cross(hc, Sl) + _mv(Jc, W)
         Fdl = Mc * Sdl + _cross(Sda, hc) + _cross(W, hdc)
         Fda = _cross(hdc, Sl) + _cross(hc, Sdl) + _mv(Jdc, W) + _mv(Jc, Sda)
-        S = np.concatenate([Sl, W], 0)  # (6, n, N)
-        Sd = np.concatenate([Sdl, Sda], 0)
-        F = np.concatenate([Fl, Fa], 0)
-        Fd = np.concatenate([Fdl, Fda], 0)
-        St, Sdt = S.transpose(2, 1, 0), Sd.transpose(2, 1, 0)  # (N, n, 6)
-        Ft, Fdt = F.transpose(2, 0, 1), Fd.transpose(2, 0, 1)  # (N, 6, n)
+        SS = np.concatenate([Sl, W, Sdl, Sda], 0)  # [S; dS/dt] (12, n, N)
+        FF = np.concatenate([Fl, Fa, Fdl, Fda], 0)  # [F; dF/dt]
         upper = self._upper
-        X = St @ Ft
+        X = SS[:6].transpose(2, 1, 0) @ FF[:6].transpose(2, 0, 1)  # S_i . F_j, (N, n, n)
         H = np.where(upper, X, X.swapaxes(1, 2))
-        if np.any(self.armature):
-            H = H + np.diag(self.armature)
-        X = Sdt @ Ft + St @ Fdt
+        if np.any(k.armature):
+            H += np.diag(k.armature)
+        # dS_i/dt . F_j + S_i . dF_j/dt as one product over the 12 stacked components
+        X = np.concatenate([SS[6:], SS[:6]], 0).transpose(2, 1, 0) @ FF.transpose(2, 0, 1)
         Hd = np.where(upper, X, X.swapaxes(1, 2))
         # c: momentum rate of each body with qdd = 0, summed over the subtree
         fl = m * Al + _cross(Aa, h) + _cross(Va, hd)
         fa = _cross(h, Al) + _mv(JO, Aa) + _cross(hd, Vl) + _mv(JOd, Va)
         cterm = (Sl * rc(fl)).sum(0) + (W * rc(fa)).sum(0)  # (n, N)
-        gv = self.gravity[:, None, None]
+        gv = k.gravity[:, None, None]
         g = -((Sl * gv).sum(0) * Mc + (W * _cross(hc, gv)).sum(0))
         return {"H": H, "Hdot": Hd, "c": np.ascontiguousarray(cterm.T), "g": np.ascontiguousarray(g.T)}
 
@@ -195,7 +211,12 @@ def _subtree(x: np.ndarray) -> np.ndarray:
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product along the first axis (components first, broadcasting)."""
-    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    shape = np.broadcast_shapes(a.shape, b.shape)
+    out = np.empty(shape, np.result_type(a, b))
+    for i, j, k in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        np.multiply(a[j], b[k], out=out[i])
+        out[i] -= a[k] * b[j]
+    return out
 
 
 def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:

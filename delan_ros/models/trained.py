@@ -51,6 +51,17 @@ class TrainedModel:
     def uses_presliding(self) -> bool:
         return self.net.uses_presliding
 
+    @property
+    def batch_float32(self) -> bool:
+        """True: batches of ``fast.FLOAT32_MIN_BATCH`` rows or more run the networks and the nominal
+        prior in float32 (about 1.5x faster; current error ~1e-6 A). False: float64 throughout."""
+        return self.fast is not None and self.fast.batch_float32
+
+    @batch_float32.setter
+    def batch_float32(self, value: bool) -> None:
+        if self.fast is not None:
+            self.fast.batch_float32 = bool(value)
+
     def reset_state(self) -> None:
         """Forget the motion history (presliding state back to 0)."""
         self._q_prev: np.ndarray | None = None

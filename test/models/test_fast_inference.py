@@ -15,6 +15,10 @@ from delan_ros.models.zoo import ModelConfig, Normalisation, ZooModel
 from delan_ros.robot import load_robot
 
 TOL = 1e-10
+# float32 batches (networks and nominal prior), relative to the largest entry: trained models give
+# ~2e-7; these random heads can make a near-degenerate 6-D rotation (small |u2|) that amplifies the
+# float32 rounding up to ~5e-5. An algebra error gives O(1).
+F32_TOL = 1e-4
 CONFIGS = {
     "residual": ModelConfig(hidden=(16, 16), kin_hidden=(16, 16), blackbox_hidden=(8,)),
     "none-softplus": ModelConfig(hidden=(16, 16), kin_hidden=(16, 16), blackbox_hidden=(8,), prior="none",
@@ -40,12 +44,12 @@ def _trained(name: str, config: ModelConfig, robot) -> TrainedModel:
     return TrainedModel(net, robot="ur10e", joint_names=robot.joint_names, robot_model=robot)
 
 
-def _assert_same(a: Prediction, b: Prediction) -> None:
+def _assert_same(a: Prediction, b: Prediction, tol: float = TOL) -> None:
     for key, ref in b.__dict__.items():
         value = getattr(a, key)
-        assert value.shape == ref.shape, key
+        assert value.shape == ref.shape and value.dtype == np.float64, key
         scale = 1.0 + np.abs(ref).max()
-        np.testing.assert_allclose(value, ref, rtol=0, atol=TOL * scale, err_msg=key)
+        np.testing.assert_allclose(value, ref, rtol=0, atol=tol * scale, err_msg=key)
 
 
 @pytest.mark.parametrize("robot_name", ["ur10e", "ur5"])
@@ -81,8 +85,11 @@ def test_fast_path_equals_reference(name: str, config: str, robot) -> None:
         wrench = rng.normal(size=(n, 6)) * 20
         z = np.tanh(rng.normal(size=(n, 6)))
         for w in (None, wrench):
-            out, ref = model.predict(q, qd, qdd, w, z=z), model.predict_reference(q, qd, qdd, w, z=z)
-            _assert_same(out, ref)
+            ref = model.predict_reference(q, qd, qdd, w, z=z)
+            model.batch_float32 = False
+            _assert_same(model.predict(q, qd, qdd, w, z=z), ref)
+            model.batch_float32 = True  # the default: large batches in float32
+            _assert_same(model.predict(q, qd, qdd, w, z=z), ref, TOL if n < fast.FLOAT32_MIN_BATCH else F32_TOL)
             if w is not None and MODELS[name].uses_wrench:
                 assert np.abs(ref.tau_external).min() > 0
         one = model.predict(q[0], qd[0], qdd[0], wrench[0], z=z[:1])  # (6,) inputs
@@ -106,3 +113,22 @@ def test_fast_path_rejects_bad_input(robot) -> None:
         model.predict(q * np.nan, q, q)
     with pytest.raises(ValueError):
         model.predict(np.zeros(5), q, q)
+
+
+def test_float32_batches_of_the_bundled_model_stay_within_microamps() -> None:
+    from delan_ros.models.inference import load_model
+    from delan_ros.resources import resource_dir
+
+    model = load_model(resource_dir("trained_models") / "ur10e_delan_motor.pt")
+    rng = np.random.default_rng(3)
+    n = 1000
+    q = np.cumsum(rng.normal(0, 2e-3, (n, 6)), 0) + np.array([0, -1.57, 1.2, -1.57, 0, 0])
+    qd, qdd = rng.normal(0, 0.5, (n, 6)), rng.normal(0, 2, (n, 6))
+    out = {}
+    for f32 in (False, True):
+        model.batch_float32 = f32
+        model.reset_state()
+        out[f32] = model.predict(q, qd, qdd)
+    diff = np.abs(out[True].current - out[False].current).max()
+    assert 0 < diff < 1e-5, diff  # float32 is used, and costs microamps (measurement noise ~50 mA)
+    assert np.abs(out[True].H - out[False].H).max() < 1e-4
