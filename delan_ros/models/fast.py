@@ -243,6 +243,7 @@ class FastPredictor:
         self.rows, self.cols = rows, cols
         self.diag_flat = np.arange(n) * (n + 1)
         self.off_flat = rows * n + cols
+        self.offt_flat = cols * n + rows  # the same entries in L^T
         self.tri_flat = np.concatenate([self.diag_flat, self.off_flat])  # raw output order
         self.gain = drive_gain
         self.armature = None
@@ -315,9 +316,11 @@ class FastPredictor:
         ld = y[:, :n]
         sp = softplus(np, ld)
         sig = np.exp(ld - sp)  # sigmoid = d softplus / dx
-        LL = np.zeros((2, N, n * n))  # L and Ldot, flat
+        LL = np.zeros((3, N, n * n))  # L, Ldot and L^T, flat (a contiguous L^T: 4x faster products)
         LL[0][:, self.diag_flat] = sp + self.cfg.diag_shift
         LL[0][:, self.off_flat] = y[:, n:m]
+        LL[2][:, self.diag_flat] = LL[0][:, self.diag_flat]
+        LL[2][:, self.offt_flat] = y[:, n:m]
         if small:  # dL/dq_k in the raw (lower-triangle) order: the diagonal through the softplus
             dL = Y[:, 1:, :m].copy()
             dL[:, :, :n] *= sig[:, None, :]
@@ -325,8 +328,7 @@ class FastPredictor:
         else:
             LL[1][:, self.diag_flat] = sig * rd[:, :n]
             LL[1][:, self.off_flat] = rd[:, n:m]
-        L, Ld = LL[0].reshape(N, n, n), LL[1].reshape(N, n, n)
-        Lt = L.swapaxes(1, 2)
+        L, Ld, Lt = LL.reshape(3, N, n, n)
         H = L @ Lt
         A = Ld @ Lt
         Hdot = A + A.swapaxes(1, 2)
