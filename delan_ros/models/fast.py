@@ -258,6 +258,7 @@ class FastPredictor:
         self.nominal_kin = net.nominal_kinematics
         self._batch_nominal = None
         self._k = np.arange(n)
+        self._k1, self._kn = self._k + 1, self._k + n
         self.batch_float32 = batch_float32
 
     # -- nominal prior ---------------------------------------------------------------------------
@@ -294,24 +295,17 @@ class FastPredictor:
         nom = None
         if self.nominal_rigid or (use_kin and self.nominal_kin != "none"):
             nom = self.nominal(q, qd, self.nominal_kin if use_kin else "none")
-        small = N == 1 and self.stack is not None
-        if small:  # forward mode, all six directions: rows 1 + k = d/dq_k
-            X = np.zeros((1 + n, 2 * n))
-            c, s = np.cos(q[0], out=X[0, :n])[None], np.sin(q[0], out=X[0, n:])[None]
-            X[1 + self._k, self._k] = -s[0]
-            X[1 + self._k, n + self._k] = c[0]
-            Yall = self.stack.forward(X)  # (K, 1 + n, d)
-            Y = Yall[:1, :, :m + 1]
-            y = Y[:, 0]
-        else:  # value and the rate along qd (forward), dV/dq and the quadratic term (reverse)
-            dtype = np.float32 if self.batch_float32 and N >= FLOAT32_MIN_BATCH else np.float64
-            X = np.empty((2, N, 2 * n), dtype=dtype)
-            c, s = np.cos(q, out=X[0, :, :n]), np.sin(q, out=X[0, :, n:])  # in the networks' dtype
-            np.multiply(s, qd, out=X[1, :, :n])
-            X[1, :, :n] *= -1.0
-            np.multiply(c, qd, out=X[1, :, n:])
-            Y, das = self.lv.forward(X)
-            y, rd = _f64(Y[0]), _f64(Y[1])
+        if N == 1 and self.stack is not None:
+            return self._predict_one(q, qd, qdd, wrench if use_kin else None, z, nom)
+        # value and the rate along qd (forward mode), dV/dq and the quadratic term (reverse mode)
+        dtype = np.float32 if self.batch_float32 and N >= FLOAT32_MIN_BATCH else np.float64
+        X = np.empty((2, N, 2 * n), dtype=dtype)
+        c, s = np.cos(q, out=X[0, :, :n]), np.sin(q, out=X[0, :, n:])  # in the networks' dtype
+        np.multiply(s, qd, out=X[1, :, :n])
+        X[1, :, :n] *= -1.0
+        np.multiply(c, qd, out=X[1, :, n:])
+        Y, das = self.lv.forward(X)
+        y, rd = _f64(Y[0]), _f64(Y[1])
         # L and Ldot = sum_k dL/dq_k qd_k (flat row-major)
         ld = y[:, :n]
         sp = softplus(np, ld)
@@ -321,13 +315,8 @@ class FastPredictor:
         LL[0][:, self.off_flat] = y[:, n:m]
         LL[2][:, self.diag_flat] = LL[0][:, self.diag_flat]
         LL[2][:, self.offt_flat] = y[:, n:m]
-        if small:  # dL/dq_k in the raw (lower-triangle) order: the diagonal through the softplus
-            dL = Y[:, 1:, :m].copy()
-            dL[:, :, :n] *= sig[:, None, :]
-            LL[1][:, self.tri_flat] = (qd[:, None, :] @ dL)[:, 0]
-        else:
-            LL[1][:, self.diag_flat] = sig * rd[:, :n]
-            LL[1][:, self.off_flat] = rd[:, n:m]
+        LL[1][:, self.diag_flat] = sig * rd[:, :n]
+        LL[1][:, self.off_flat] = rd[:, n:m]
         L, Ld, Lt = LL.reshape(3, N, n, n)
         H = L @ Lt
         A = Ld @ Lt
@@ -335,17 +324,12 @@ class FastPredictor:
         # c = Hdot qd - 1/2 (qd^T dH/dq_k qd)_k with qd^T dH/dq_k qd = 2 sum_ij qd_i u_j dL/dq_k[i, j],
         # u = L^T qd: a contraction of the raw output derivatives with w; g = dV/dq
         u = (qd[:, None, :] @ L)[:, 0]
-        if small:
-            w = (qd[:, :, None] * u[:, None, :]).reshape(N, n * n)[:, self.tri_flat]  # qd_i u_j
-            half_quad = (dL @ w[:, :, None])[:, :, 0]
-            g = self.cfg.potential_scale * Y[:, 1:, m]
-        else:  # both as vector-Jacobian products
-            G = np.zeros((2, N, m + 1), dtype=dtype)
-            G[0, :, :n] = qd * u * sig
-            G[0, :, n:m] = qd[:, self.rows] * u[:, self.cols]
-            G[1, :, m] = self.cfg.potential_scale
-            back = self.lv.vjp(G, das, c, s)
-            half_quad, g = _f64(back[0]), _f64(back[1])
+        G = np.zeros((2, N, m + 1), dtype=dtype)  # both as vector-Jacobian products
+        G[0, :, :n] = qd * u * sig
+        G[0, :, n:m] = qd[:, self.rows] * u[:, self.cols]
+        G[1, :, m] = self.cfg.potential_scale
+        back = self.lv.vjp(G, das, c, s)
+        half_quad, g = _f64(back[0]), _f64(back[1])
         cor = (Hdot @ qd[:, :, None])[:, :, 0] - half_quad
         if self.armature is not None:
             H += self.armature
@@ -365,15 +349,67 @@ class FastPredictor:
         else:
             friction = np.zeros((N, n))
         if use_kin:
-            kin = Yall[1:] if small else None
-            x = X[None, :1] if small else X[:1]
-            external = self._external(x, c, s, wrench, nom, kin)
+            external = self._external(X[:1], c, s, wrench, nom, None)
         else:
             external = np.zeros((N, n))
         tau = tau_rb + friction + external
         return Prediction(current=tau / self.gain, tau=tau, tau_inertial=inertial, tau_coriolis=cor,
                           tau_gravity=g, tau_friction=friction, tau_external=external, H=H, Hdot=Hdot,
                           c=cor, g=g)
+
+    def _predict_one(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, wrench: np.ndarray | None,
+                     z: np.ndarray | None, nom: dict[str, np.ndarray] | None) -> Prediction:
+        """:meth:`predict` for one sample (1, n): forward mode in all n directions, fewest numpy calls."""
+        n, m = self.n, self.m
+        v = qd[0]
+        X = np.zeros((1 + n, 2 * n))  # row 0 the features [cos q, sin q], rows 1 + k their d/dq_k
+        c, s = np.cos(q[0], out=X[0, :n]), np.sin(q[0], out=X[0, n:])
+        X[self._k1, self._k] = -s
+        X[self._k1, self._kn] = c
+        Yall = self.stack.forward(X)  # (K, 1 + n, d)
+        y, dY = Yall[0, 0], Yall[0, 1:, :m + 1]  # value, d/dq_k (n, m + 1)
+        ld = y[:n]
+        sp = np.logaddexp(0.0, ld)  # softplus
+        sig = np.exp(ld - sp)  # its derivative
+        LL = np.zeros((2, n * n))  # L and Ldot, flat
+        LL[0, self.diag_flat] = sp + self.cfg.diag_shift
+        LL[0, self.off_flat] = y[n:m]
+        ldot = v @ dY[:, :m]  # sum_k dL/dq_k qd_k in the raw (lower-triangle) order
+        ldot[:n] *= sig  # the diagonal through the softplus
+        LL[1, self.tri_flat] = ldot
+        L, Ld = LL.reshape(2, n, n)
+        H = L @ L.T
+        A = Ld @ L.T
+        Hdot = A + A.T
+        # c = Hdot qd - 1/2 (qd^T dH/dq_k qd)_k, qd^T dH/dq_k qd = 2 sum_ij qd_i u_j dL_ij/dq_k, u = L^T qd
+        w = np.multiply.outer(v, v @ L).ravel()[self.tri_flat]
+        w[:n] *= sig
+        cor = Hdot @ v - dY[:, :m] @ w
+        g = self.cfg.potential_scale * dY[:, m]
+        if self.armature is not None:
+            H += self.armature
+        if self.nominal_rigid:
+            H += nom["H"][0]
+            Hdot += nom["Hdot"][0]
+            cor += nom["c"][0]
+            g += nom["g"][0]
+        inertial = H @ qdd[0]
+        tau_rb = (inertial + cor + g)[None]
+        if self.spec.friction == "motor":
+            friction = motor_friction(np, self.P, "mf", qd, tau_rb, z if self.cfg.presliding else None,
+                                      self.r, self.friction_constants) + self.offset
+        elif self.spec.friction == "simple":
+            friction = simple_friction(np, self.P, "fr", qd)
+        else:
+            friction = np.zeros((1, n))
+        if wrench is None:
+            external = np.zeros((1, n))
+        else:
+            external = self._external(X[None, None, 0], c[None], s[None], wrench, nom, Yall[1:])
+        tau = tau_rb + friction + external
+        return Prediction(current=tau / self.gain, tau=tau, tau_inertial=inertial[None], tau_coriolis=cor[None],
+                          tau_gravity=g[None], tau_friction=friction, tau_external=external, H=H[None],
+                          Hdot=Hdot[None], c=cor[None], g=g[None])
 
     def _external(self, x: np.ndarray, c: np.ndarray, s: np.ndarray, wrench: np.ndarray,
                   nom: dict[str, np.ndarray] | None, kin: np.ndarray | None) -> np.ndarray:
