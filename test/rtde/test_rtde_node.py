@@ -36,6 +36,10 @@ class Listener(Node):
         self.subs = [self.create_subscription(m, t, lambda msg, t=t: self.got[t].append(msg), qos)
                      for t, m in TOPICS.items()]
 
+    @property
+    def received(self) -> int:
+        return sum(map(len, self.got.values()))
+
 
 def stamp_ns(msg) -> int:
     return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -47,20 +51,31 @@ def test_node_publishes_streamed_values_at_stream_rate(server, source) -> None:
         listener = Listener()
         node = RtdeBridgeNode(parameter_overrides=[Parameter("robot_ip", value=server.host),
                                                    Parameter("frequency", value=500)])  # int
-        ex = SingleThreadedExecutor()
-        ex.add_node(listener)
-        ex.add_node(node)
+        # The listener's messages wait in its reader queues (depth 5000) and are taken after the
+        # run: executing 5,000 Python callbacks/s in this process would take the GIL from the
+        # bridge thread under test, which then misses controller cycles on a slow machine (a real
+        # subscriber runs in its own process). The node's executor runs throughout (diagnostics).
+        ex_node, ex_listener = SingleThreadedExecutor(), SingleThreadedExecutor()
+        ex_node.add_node(node)
+        ex_listener.add_node(listener)
         try:
             t_end = time.monotonic() + 2.5
             while time.monotonic() < t_end:
-                ex.spin_once(timeout_sec=0.05)
+                ex_node.spin_once(timeout_sec=0.05)
             node.close()
-            for _ in range(40):  # drain what is in flight
-                ex.spin_once(timeout_sec=0.05)
+            for _ in range(25):  # what is in flight, and one more diagnostics message
+                ex_node.spin_once(timeout_sec=0.05)
+            idle_since = time.monotonic()
+            while time.monotonic() - idle_since < 0.5:  # take everything that arrived
+                before = listener.received
+                ex_listener.spin_once(timeout_sec=0.05)
+                if listener.received > before:
+                    idle_since = time.monotonic()
             offset = node.bridge.stamp_offset_ns
             stats = node.bridge.stats
         finally:
-            ex.shutdown()
+            ex_node.shutdown()
+            ex_listener.shutdown()
             node.destroy_node()
             listener.destroy_node()
     finally:
