@@ -6,7 +6,9 @@ per frequency band, the part at robot standstill (all |qd| < 0.01 rad/s for >= 0
 bounds for slow drift (residual minus a per-run offset or its own low-pass), and the held-out gain
 of extra least-squares features fitted on the *train* residual and applied to the test splits
 (current delay d * di/dt, jerk, the 20 Hz acceleration filter, presliding states at other lengths,
-position harmonics). docs/models.md quotes the result.
+position harmonics, torque ripple at harmonics of the motor angle r q, load-dependent Coulomb and
+viscous friction, Stribeck, the raw forward-difference acceleration that the rotor term uses).
+docs/models.md quotes the result.
 
     OMP_NUM_THREADS=1 python bench/bench_residual_analysis.py --shared ../shared \
         [--model MODEL.pt] [--report R.json]
@@ -25,7 +27,7 @@ from scipy.signal import butter, filtfilt
 
 from delan_ros.data.datasets import load_dataset, standard_split
 from delan_ros.models.inference import load_model
-from delan_ros.models.motor import presliding_from_path
+from delan_ros.models.motor import motor_acceleration, presliding_from_path
 from delan_ros.robot import load_robot
 from delan_ros.training.config import TrainConfig
 from delan_ros.training.evaluation import predict_dataset
@@ -89,6 +91,11 @@ def main() -> None:
     grad = lambda n, x: _per_run(dss[n], x, lambda v: np.gradient(v, 0.01, axis=0))  # noqa: E731
     pred_rate = {n: grad(n, dss[n].current - res[n]) for n in SPLITS}
     jerk = {n: grad(n, dss[n].qdd) for n in SPLITS}
+    robot = load_robot("ur10e")
+    r = np.asarray(robot.params.gear_ratio, dtype=float)
+    tau_rb = {n: robot.rnea_batch(dss[n].q, dss[n].qd, dss[n].qdd) for n in SPLITS}
+    a_hf = {n: motor_acceleration(dss[n].qd, dss[n].t, dss[n].trajectory) - dss[n].qdd for n in SPLITS}
+    sat = lambda n, j: np.tanh(dss[n].qd[:, j] / 0.02)  # noqa: E731
     features = {
         "delay d*di/dt": lambda n, j: [pred_rate[n][:, j]],
         "jerk": lambda n, j: [jerk[n][:, j]],
@@ -96,6 +103,16 @@ def main() -> None:
         "presliding 1-100 mrad": lambda n, j: [z[n][d][:, j] for d in z[n]],
         "position harmonics": lambda n, j: [f(k * dss[n].q[:, i]) for i in range(6) for k in (1, 2)
                                             for f in (np.sin, np.cos)],
+        "motor-angle ripple k r q, k = 1, 2": lambda n, j: [f(k * r[j] * dss[n].q[:, j]) for k in (1, 2)
+                                                           for f in (np.sin, np.cos)],
+        "load-dependent Coulomb + viscous": lambda n, j: [
+            np.abs(tau_rb[n][:, j]) * sat(n, j) * (dss[n].qd[:, j] * tau_rb[n][:, j] >= 0),
+            np.abs(tau_rb[n][:, j]) * sat(n, j) * (dss[n].qd[:, j] * tau_rb[n][:, j] < 0),
+            np.abs(tau_rb[n][:, j]) * dss[n].qd[:, j]],
+        "Stribeck v_s = 0.01-0.3 rad/s": lambda n, j: [
+            np.exp(-(dss[n].qd[:, j] / vs) ** 2) * np.tanh(dss[n].qd[:, j] / 0.002)
+            for vs in (0.01, 0.03, 0.1, 0.3)],
+        "raw forward-difference acceleration": lambda n, j: [a_hf[n][:, j]],
     }
     rep["ls_features"] = {}
     for name, cols in features.items():

@@ -4,12 +4,13 @@ Compares every zoo model's autograd-free numpy inference (the fused path of
 :mod:`delan_ros.models.fast` where a model has one) with baselines run in the same process: the
 generic reference path (``<name>[reference]``: :meth:`ZooModel.terms` with numpy, the previous
 implementation), the fused path with float64 batches (``<name>[float64]``; the default runs the
-networks and the nominal prior of batches in float32), a *naive autograd* DeLaN-MKF (the usual implementation: dH/dq, g and J by
-``torch.autograd.grad`` on the networks, one backward per output entry), the nominal Pinocchio
-model and the vectorised nominal terms. ``batch*_us`` is the median of 5 rounds of wall-clock
-time per sample, ``batch*_cpu_us`` the best round of process CPU time per sample (the cost of the
-computation itself, least disturbed by other processes on a shared machine). Also measures training
-throughput (samples/s). Weights are random: the speed of a model does not depend on their values.
+networks and the nominal prior of batches in float32), a *naive autograd* DeLaN-MKF (the usual
+implementation: dH/dq, g and J by ``torch.autograd.grad`` on the networks, one backward per output
+entry), the nominal Pinocchio model and the vectorised nominal terms. ``batch*_us`` is the median
+of 5 rounds of wall-clock time per sample, ``batch*_cpu_us`` the best round of process CPU time per
+sample (the cost of the computation itself, least disturbed by other processes on a shared
+machine). Also measures training throughput (samples/s). Weights are random: the speed of a model
+does not depend on their values.
 """
 
 from __future__ import annotations

@@ -18,6 +18,13 @@ the model can predict the holding (stiction) current after a stop, which a memor
 cannot. The path is that of q after a play (backlash) operator of width w (:func:`play_operator`),
 so that sub-quantum position flicker at standstill does not erase the memory. Current:
 i = tau / (r k_t) with r, k_t learnable and initialised from params/*.yaml.
+
+Rotor acceleration (also not in the paper, :func:`rotor_torque`): the rotor inertia is driven by
+the motor current directly, so the current of sample k also pays for the *raw* velocity step that
+follows it, a_k = (qd_{k+1} - qd_k) / dt (:func:`motor_acceleration`), not only for the 10 Hz
+low-passed qdd that the rigid body and the armature see: tau_rot = I_r (a - qdd), I_r >= 0 per
+joint. The term needs the next sample, so it exists only where the caller passes a (offline:
+training, evaluation); the streaming estimator passes none and gets the term-free model.
 """
 
 from __future__ import annotations
@@ -126,6 +133,47 @@ def presliding_from_path(q: np.ndarray, delta: np.ndarray, play: float, *,
     if play > 0:
         q = play_operator(q, play, trajectory=trajectory)
     return presliding_state(q, delta, trajectory=trajectory)
+
+
+def motor_acceleration(qd: np.ndarray, t: np.ndarray, trajectory: np.ndarray | None = None
+                       ) -> np.ndarray:
+    """Raw forward-difference acceleration a_k = (qd_{k+1} - qd_k) / (t_{k+1} - t_k) (N, n) [rad/s^2].
+
+    The last sample of each trajectory repeats the previous step (backward difference).
+
+    Args:
+        qd: joint velocities (N, n) [rad/s], consecutive samples; t: their times (N,) [s].
+        trajectory: (N,) ids; differences never cross a change of id.
+    Returns:
+        accelerations (N, n) [rad/s^2].
+    """
+    qd = np.asarray(qd, dtype=np.float64)
+    t = np.asarray(t, dtype=np.float64).reshape(-1)
+    if t.shape[0] != qd.shape[0]:
+        raise ValueError(f"{t.shape[0]} times for {qd.shape[0]} velocity samples")
+    ids = np.zeros(len(t), dtype=np.int64) if trajectory is None else np.asarray(trajectory)
+    out = np.empty_like(qd)
+    cuts = np.flatnonzero(np.diff(ids) != 0) + 1
+    for idx in np.split(np.arange(len(t)), cuts):
+        if len(idx) < 2:
+            raise ValueError("a trajectory needs at least 2 samples for the motor acceleration")
+        dt = np.diff(t[idx])
+        if np.any(dt <= 0):
+            raise ValueError("times must increase strictly inside a trajectory")
+        step = np.diff(qd[idx], axis=0) / dt[:, None]
+        out[idx] = np.concatenate([step, step[-1:]])
+    return out
+
+
+def rotor_torque(xp: Any, P: Params, prefix: str, qdd: Array, qdd_motor: Array) -> Array:
+    """Torque [N m] (N, n) of the rotor inertia on the raw acceleration: I_r (qdd_motor - qdd), I_r >= 0.
+
+    Args:
+        P: raw parameter ``{prefix}_ir_raw`` (n,) (I_r = softplus(raw) [kg m^2], joint side).
+        qdd: the (low-passed) accelerations of the rigid-body terms (N, n) [rad/s^2].
+        qdd_motor: :func:`motor_acceleration` of the same samples (N, n) [rad/s^2].
+    """
+    return positive(xp, P, f"{prefix}_ir_raw") * (qdd_motor - qdd)
 
 
 def motor_friction_constants(xp: Any, P: Params, prefix: str, r: Array) -> tuple[Array, ...]:

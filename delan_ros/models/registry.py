@@ -61,8 +61,9 @@ MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (
               input_matrix=True),
     ModelSpec("delan-motor", "Sun et al. 2025, section 3.1 (DeLaN-motor)",
               "rigid body + motor dynamics: learned r, k_t, asymmetric Coulomb (Eq. 8-9), viscous, "
-              "learned tanh velocity scale, rotor armature, current offset, presliding memory; no "
-              "external force", friction="motor", learned_gain=True),
+              "learned tanh velocity scale, rotor armature (+ rotor inertia on the raw forward-difference "
+              "acceleration, offline), current offset, presliding memory; no external force",
+              friction="motor", learned_gain=True),
     ModelSpec("delan-jf", "Sun et al. 2025, section 3.2 (DeLaN-JF)",
               "delan + external torque J(q)^T F with a directly learned Jacobian (velocity loss)",
               friction="simple", external="jf"),

@@ -8,13 +8,14 @@ calls are taken as consecutive samples of one motion (the estimator's streaming 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from delan_ros.models import fast
 from delan_ros.models.inference import Prediction, as_batch, nominal_terms
-from delan_ros.models.motor import motor_friction, play_operator, presliding_state
+from delan_ros.models.motor import motor_friction, play_operator, presliding_state, rotor_torque
 from delan_ros.models.networks import cache_positive
 from delan_ros.models.zoo import ZooModel
 from delan_ros.robot.model import RobotModel, load_robot
@@ -52,6 +53,11 @@ class TrainedModel:
         return self.net.uses_presliding
 
     @property
+    def uses_rotor_acceleration(self) -> bool:
+        """True when ``predict(..., qdd_motor=...)`` adds the rotor term (see :mod:`motor`)."""
+        return self.net.uses_rotor_acceleration
+
+    @property
     def batch_float32(self) -> bool:
         """True: batches of ``fast.FLOAT32_MIN_BATCH`` rows or more run the networks and the nominal
         prior in float32 (about 1.5x faster; current error ~1e-6 A). False: float64 throughout."""
@@ -86,33 +92,45 @@ class TrainedModel:
         return z
 
     def predict(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                wrench: np.ndarray | None = None, *, z: np.ndarray | None = None) -> Prediction:
+                wrench: np.ndarray | None = None, *, z: np.ndarray | None = None,
+                qdd_motor: np.ndarray | None = None) -> Prediction:
         """Predicted current [A] and torque split for (6,) or (N, 6) inputs.
 
         Args:
             q, qd, qdd: joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
             wrench: environment wrench on the flange in tool0 [N, N m] (used by jf / kf models).
             z: presliding state (N, 6); None: integrated from q (streaming, see module doc).
+            qdd_motor: raw forward-difference accelerations [rad/s^2]
+                (:func:`delan_ros.models.motor.motor_acceleration`, offline only); None: the
+                rotor term is left out (streaming).
         """
-        q, qd, qdd, wrench, z = as_batch(q, qd, qdd, wrench, z)
+        q, qd, qdd, wrench, z, qdd_motor = as_batch(q, qd, qdd, wrench, z, qdd_motor)
         if self.uses_presliding and z is None:
             z = self.presliding(q)
-        if self.fast is not None:
-            return self.fast.predict(q, qd, qdd, wrench if self.uses_wrench else None, z)
-        return self._predict_reference(q, qd, qdd, wrench, z)
+        if self.fast is None:
+            return self._predict_reference(q, qd, qdd, wrench, z, qdd_motor)
+        pred = self.fast.predict(q, qd, qdd, wrench if self.uses_wrench else None, z)
+        if qdd_motor is None or not self.uses_rotor_acceleration:
+            return pred
+        rotor = rotor_torque(np, self.P, "mf", qdd, qdd_motor)  # additive: outside the fused path
+        return replace(pred, tau_inertial=pred.tau_inertial + rotor, tau=pred.tau + rotor,
+                       current=pred.current + rotor / self.drive_gain)
 
     def predict_reference(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                          wrench: np.ndarray | None = None, *, z: np.ndarray | None = None) -> Prediction:
+                          wrench: np.ndarray | None = None, *, z: np.ndarray | None = None,
+                          qdd_motor: np.ndarray | None = None) -> Prediction:
         """:meth:`predict` through the generic :meth:`ZooModel.terms` (the reference of the fast path)."""
-        q, qd, qdd, wrench, z = as_batch(q, qd, qdd, wrench, z)
+        q, qd, qdd, wrench, z, qdd_motor = as_batch(q, qd, qdd, wrench, z, qdd_motor)
         if self.uses_presliding and z is None:
             z = self.presliding(q)
-        return self._predict_reference(q, qd, qdd, wrench, z)
+        return self._predict_reference(q, qd, qdd, wrench, z, qdd_motor)
 
     def _predict_reference(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                           wrench: np.ndarray | None, z: np.ndarray | None) -> Prediction:
+                           wrench: np.ndarray | None, z: np.ndarray | None,
+                           qdd_motor: np.ndarray | None = None) -> Prediction:
         nominal = self._nominal(q, qd)
-        out = self.net.terms(np, self.P, q, qd, qdd, wrench if self.uses_wrench else None, z, nominal)
+        out = self.net.terms(np, self.P, q, qd, qdd, wrench if self.uses_wrench else None, z, nominal,
+                             qdd_motor)
         n = q.shape[0]
 
         def get(key: str, shape: tuple[int, ...] = (n, 6), fill: float = np.nan) -> np.ndarray:

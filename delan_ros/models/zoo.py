@@ -16,7 +16,7 @@ from torch import nn
 
 from delan_ros.models import jacobian as jac
 from delan_ros.models.lagrangian import assemble_cholesky, cholesky_selectors, n_cholesky, rigid_body
-from delan_ros.models.motor import motor_friction, simple_friction
+from delan_ros.models.motor import motor_friction, rotor_torque, simple_friction
 from delan_ros.models.networks import (Array, MLPParams, Params, inverse_softplus, joint_features,
                                        mlp, positive, softplus)
 from delan_ros.models.registry import ModelSpec, get_spec
@@ -38,6 +38,8 @@ class ModelConfig:
     #                                  ignores the 1e-4 rad position flicker at standstill
     friction_velocity: float = 0.02  # initial tanh velocity scale eps / r [rad/s]
     stiction_velocity: float = 1e-4  # velocity scale of the micro-motion stiction term [rad/s]
+    rotor_acceleration: bool = True  # motor models: rotor inertia I_r on the raw forward-difference
+    #                                  acceleration (motor.rotor_torque; model files keep theirs)
     prior: str = "residual"  # residual: H, c, g = nominal (Pinocchio) + DeLaN; init: DeLaN fitted to
     #                          the nominal model first; none: DeLaN from scratch
     kin_prior: str = "residual"  # residual: kinematics / J = nominal (Pinocchio) + learned residual;
@@ -54,6 +56,8 @@ class ModelConfig:
         known = {k: v for k, v in raw.items() if k in cls.__dataclass_fields__}
         if raw and "presliding_play" not in raw:  # files from before the play operator
             known["presliding_play"] = 0.0
+        if raw and "rotor_acceleration" not in raw:  # files from before the rotor term
+            known["rotor_acceleration"] = False
         if raw and "blackbox_skip" not in raw:  # files from before the black-box skip path
             known["blackbox_skip"] = "none"
         for key in ("hidden", "kin_hidden", "blackbox_hidden"):
@@ -143,6 +147,8 @@ class ZooModel(nn.Module):
             self.register_parameter("log_kt", _param(np.zeros(n)))
             self.register_parameter("armature_raw", _param(inverse_softplus(np.ones(n) * 0.01)))
             self.register_parameter("offset", _param(np.zeros(n)))
+            if config.rotor_acceleration:  # I_r [kg m^2], set by the least-squares initialisation
+                self.register_parameter("mf_ir_raw", _param(inverse_softplus(np.ones(n) * 0.01)))
         if config.kin_prior not in KIN_PRIORS:
             raise ValueError(f"unknown kinematic prior '{config.kin_prior}' (known: {', '.join(KIN_PRIORS)})")
         kin_residual = config.kin_prior == "residual"
@@ -225,6 +231,11 @@ class ZooModel(nn.Module):
     def uses_presliding(self) -> bool:
         return self.spec.friction == "motor" and self.config.presliding
 
+    @property
+    def uses_rotor_acceleration(self) -> bool:
+        """True when terms() adds the rotor term for a given ``qdd_motor`` (motor models)."""
+        return self.spec.friction == "motor" and self.config.rotor_acceleration
+
     def drive_gain(self, xp: Any, P: Params) -> Array:
         """Current-to-torque gain r k_t (n,) [N m / A]."""
         if self.spec.learned_gain:
@@ -274,7 +285,8 @@ class ZooModel(nn.Module):
     # -- the model -------------------------------------------------------------------------------
     def terms(self, xp: Any, P: Params, q: Array, qd: Array, qdd: Array,
               wrench: Array | None = None, z: Array | None = None,
-              nominal: dict[str, Array] | None = None) -> dict[str, Array]:
+              nominal: dict[str, Array] | None = None,
+              qdd_motor: Array | None = None) -> dict[str, Array]:
         """Every term for a batch: current, tau parts, H, Hdot, c, g and the kinematic outputs.
 
         Args:
@@ -283,6 +295,9 @@ class ZooModel(nn.Module):
             nominal: nominal ``H``, ``Hdot``, ``c``, ``g`` (see
                 :func:`delan_ros.models.inference.nominal_terms`), added to the learned DeLaN
                 terms when the prior is ``residual``.
+            qdd_motor: raw forward-difference accelerations (N, n)
+                (:func:`delan_ros.models.motor.motor_acceleration`) for the rotor term of motor
+                models (in ``tau_inertial``); None: no rotor term.
         Returns:
             dict with ``current`` (N, n) [A], ``tau``, ``tau_inertial``, ``tau_coriolis``,
             ``tau_gravity``, ``tau_friction``, ``tau_external`` (N, n) [N m], ``H``, ``Hdot``
@@ -343,6 +358,10 @@ class ZooModel(nn.Module):
             elif wrench is not None:
                 external = -jac.external_torque_local(kin["J_local"], wrench)
         tau = tau_rb + friction + external
+        if qdd_motor is not None and self.uses_rotor_acceleration:
+            rotor = rotor_torque(xp, P, "mf", qdd, qdd_motor)
+            out["tau_inertial"] = inertial + rotor
+            tau = tau + rotor
         gain = self.drive_gain(xp, P)
         if spec.input_matrix:
             B, _ = mlp(xp, P, "bnet", self.bnet.n_layers, feat, None, act)

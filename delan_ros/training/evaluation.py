@@ -11,6 +11,7 @@ import numpy as np
 
 from delan_ros.data.datasets import Dataset
 from delan_ros.metrics import nmse, rmse
+from delan_ros.models.motor import motor_acceleration
 
 STANDSTILL = 0.01  # |qd| below this [rad/s] counts as standstill
 
@@ -56,16 +57,29 @@ def current_metrics(measured: np.ndarray, predicted: np.ndarray, qd: np.ndarray 
                       samples=int(y.shape[0]), standstill_error_fraction=frac)
 
 
+def dataset_motor_acceleration(ds: Dataset) -> np.ndarray:
+    """:func:`~delan_ros.models.motor.motor_acceleration` of a dataset (its times, else its rate)."""
+    t = ds.t if ds.t.shape == (len(ds),) else np.arange(len(ds)) / ds.rate_hz
+    return motor_acceleration(ds.qd, t, ds.trajectory)
+
+
 def predict_dataset(model: Any, ds: Dataset) -> np.ndarray:
-    """Predicted currents (N, 6) for a dataset, trajectory by trajectory (state reset between)."""
+    """Predicted currents (N, 6) for a dataset, trajectory by trajectory (state reset between).
+
+    Motor models with the rotor term also get the raw forward-difference accelerations of the data.
+    """
     out = np.empty_like(ds.current)
+    qdd_motor = None
+    if getattr(model, "uses_rotor_acceleration", False):
+        qdd_motor = dataset_motor_acceleration(ds)
     wrench = ds.wrench if ds.has_wrench else None
     for tid in np.unique(ds.trajectory):
         idx = np.flatnonzero(ds.trajectory == tid)
         if hasattr(model, "reset_state"):
             model.reset_state()
         w = None if wrench is None else wrench[idx]
-        out[idx] = model.predict(ds.q[idx], ds.qd[idx], ds.qdd[idx], w).current
+        extra = {} if qdd_motor is None else {"qdd_motor": qdd_motor[idx]}
+        out[idx] = model.predict(ds.q[idx], ds.qd[idx], ds.qdd[idx], w, **extra).current
     if hasattr(model, "reset_state"):
         model.reset_state()
     return out

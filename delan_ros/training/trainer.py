@@ -19,6 +19,7 @@ from delan_ros.models.trained import TrainedModel
 from delan_ros.models.zoo import Normalisation, ZooModel
 from delan_ros.robot.model import RobotModel
 from delan_ros.training.config import TrainConfig
+from delan_ros.training.evaluation import dataset_motor_acceleration
 from delan_ros.training.losses import total_loss
 
 log = logging.getLogger(__name__)
@@ -45,6 +46,8 @@ def _tensors(ds: Dataset, net: ZooModel, delta: float, robot: RobotModel) -> dic
     if net.uses_presliding:
         out["z"] = t(presliding_from_path(ds.q, np.full(6, delta), net.config.presliding_play,
                                           trajectory=ds.trajectory))
+    if net.uses_rotor_acceleration:
+        out["qdd_motor"] = t(dataset_motor_acceleration(ds))
     if net.uses_nominal:
         for key, value in nominal_terms(robot, ds.q, ds.qd, rigid=net.nominal_rigid,
                                         kinematics=net.nominal_kinematics).items():
@@ -63,7 +66,8 @@ def _tensors(ds: Dataset, net: ZooModel, delta: float, robot: RobotModel) -> dic
 def _terms(net: ZooModel, P: dict[str, torch.Tensor], b: dict[str, torch.Tensor]
            ) -> dict[str, torch.Tensor]:
     nominal = {k[4:]: v for k, v in b.items() if k.startswith("nom_")} or None
-    return net.terms(torch, P, b["q"], b["qd"], b["qdd"], b.get("wrench"), b.get("z"), nominal)
+    return net.terms(torch, P, b["q"], b["qd"], b["qdd"], b.get("wrench"), b.get("z"), nominal,
+                     b.get("qdd_motor"))
 
 
 def _rows(data: dict[str, torch.Tensor], idx: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -167,7 +171,8 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
 
     The classic identification step: with the nominal rigid-body torque tau_rb, fit per joint
     gain * i - tau_rb = I_a qdd + b qd + T_dir tanh(.) [dir] + T_rev tanh(.) [rev] + T_s tanh(qd/eps_s)
-    + T_p z + offset (all but the offset >= 0, scipy nnls), then start training from there.
+    + T_p z + offset [+ I_r (a - qdd), a the raw forward-difference acceleration] (all but the
+    offset >= 0, scipy nnls), then start training from there.
     """
     from scipy.optimize import nnls
 
@@ -184,6 +189,8 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
     q, qd, qdd = ds.q[idx], ds.qd[idx], ds.qdd[idx]
     tau_rb = robot.rnea_batch(q, qd, qdd)
     target = ds.current[idx] * P["gain0"] - tau_rb
+    rotor = net.uses_rotor_acceleration
+    a_hf = dataset_motor_acceleration(ds)[idx] - qdd if rotor else None
     coefs: dict[str, list[float]] = {}
     for j in range(net.n):
         if spec.friction == "simple":
@@ -197,6 +204,8 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
             dirm = qd[:, j] * tau_rb[:, j] >= 0
             cols = [qdd[:, j], qd[:, j], sat * dirm, sat * ~dirm, np.tanh(qd[:, j] / P["mf_eps_s"][j]),
                     z[idx, j] if z is not None else np.zeros(len(idx)), np.ones(len(idx)), -np.ones(len(idx))]
+            if rotor:
+                cols.append(a_hf[:, j])
         A = np.stack(cols, 1)
         scale = np.maximum(np.abs(A).max(0), 1e-9)
         x, _ = nnls(A / scale, target[:, j], maxiter=2000)
@@ -222,6 +231,9 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
                 for k, key in ((2, "mf_tdir_raw"), (3, "mf_trev_raw"), (4, "mf_ts_raw"), (5, "mf_tp_raw")):
                     getattr(net, key)[j] = float(inverse_softplus(max(x[k], 1e-4) / (r * ts)))
                 net.offset[j] = float((x[6] - x[7]) / P["gain0"][j])
+                if rotor:
+                    net.mf_ir_raw[j] = float(inverse_softplus(max(x[8], 1e-4)))
+                    coefs.setdefault("rotor_inertia", []).append(float(x[8]))
                 for k, key in enumerate(("armature", "viscous", "t_dir", "t_rev", "t_s", "t_p")):
                     coefs.setdefault(key, []).append(float(x[k]))
     log.info("friction least-squares initialisation: %s", coefs)
