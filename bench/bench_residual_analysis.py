@@ -27,10 +27,10 @@ from scipy.signal import butter, filtfilt
 
 from delan_ros.data.datasets import load_dataset, standard_split
 from delan_ros.models.inference import load_model
-from delan_ros.models.motor import motor_acceleration, presliding_from_path
+from delan_ros.models.motor import presliding_from_path
 from delan_ros.robot import load_robot
 from delan_ros.training.config import TrainConfig
-from delan_ros.training.evaluation import predict_dataset
+from delan_ros.training.evaluation import dataset_motor_acceleration, predict_dataset
 from delan_ros.training.trainer import train_model
 
 SPLITS = ("train", "test_same", "test_ptp")
@@ -94,7 +94,7 @@ def main() -> None:
     robot = load_robot("ur10e")
     r = np.asarray(robot.params.gear_ratio, dtype=float)
     tau_rb = {n: robot.rnea_batch(dss[n].q, dss[n].qd, dss[n].qdd) for n in SPLITS}
-    a_hf = {n: motor_acceleration(dss[n].qd, dss[n].t, dss[n].trajectory) - dss[n].qdd for n in SPLITS}
+    a_hf = {n: dataset_motor_acceleration(dss[n]) - dss[n].qdd for n in SPLITS}
     sat = lambda n, j: np.tanh(dss[n].qd[:, j] / 0.02)  # noqa: E731
     features = {
         "delay d*di/dt": lambda n, j: [pred_rate[n][:, j]],
