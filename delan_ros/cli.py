@@ -266,7 +266,7 @@ def _add_replay(sub: argparse._SubParsersAction) -> None:
 def _run_replay(args: argparse.Namespace) -> int:
     from delan_ros.estimation.core import EstimatorConfig, load_estimator_params
     from delan_ros.estimation.replay import format_summary, replay
-    from delan_ros.estimation.wrench_frame import frames_from_params
+    from delan_ros.data.wrench_frame import frames_from_params
     from delan_ros.models.fast import keep_heap_memory
 
     keep_heap_memory()  # a batch program: let glibc keep the batch memory (as the node does)

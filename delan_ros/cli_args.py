@@ -58,6 +58,6 @@ def bag_frames(args: argparse.Namespace) -> Any:
     """How the bags' wrench frame_id is read: ``tcp_offset`` / ``tf_prefix`` of ``--params-file``
     (None without one: the TCP offset is measured from the bag's TCP pose)."""
     from delan_ros.estimation.core import load_estimator_params
-    from delan_ros.estimation.wrench_frame import frames_from_params
+    from delan_ros.data.wrench_frame import frames_from_params
 
     return frames_from_params(load_estimator_params(args.params)) if args.params else None

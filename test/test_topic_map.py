@@ -84,7 +84,7 @@ def test_replay_reads_the_wrench_frame_id(tmp_path, capsys) -> None:
     import numpy as np
 
     from delan_ros.estimation.contacts import synthesize
-    from delan_ros.estimation.wrench_frame import wrench_tcp_to_tool0
+    from delan_ros.data.wrench_frame import wrench_tcp_to_tool0
     from delan_ros.robot.model import load_robot
 
     robot = load_robot("ur10e")

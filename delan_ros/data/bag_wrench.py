@@ -3,7 +3,7 @@
 
 :func:`~delan_ros.data.bagreader.read_bag` keeps the wrench as recorded and notes the frame_ids it
 came in (``meta['frame_ids']``). :func:`wrench_in_tool0` reads them as the estimator node does
-(:class:`~delan_ros.estimation.wrench_frame.WrenchFrames`): ``tool0`` / ``""`` as it is,
+(:class:`~delan_ros.data.wrench_frame.WrenchFrames`): ``tool0`` / ``""`` as it is,
 ``tool0_controller`` (the UR driver's TCP: TCP axes, moment about the TCP) moved to the flange with
 the ``tcp_offset`` given (the estimator's params file) or, without one, with the offset measured
 from the bag's TCP pose against the flange forward kinematics; the driver's tf prefix
@@ -23,7 +23,7 @@ import numpy as np
 
 from delan_ros import topics as T
 from delan_ros.data.recording import Recording
-from delan_ros.estimation.wrench_frame import (FLANGE_FRAMES, TCP_FRAME, WrenchFrames,
+from delan_ros.data.wrench_frame import (FLANGE_FRAMES, TCP_FRAME, WrenchFrames,
                                                tcp_offset_from_pose)
 
 log = logging.getLogger(__name__)

@@ -21,7 +21,7 @@ import numpy as np
 from delan_ros.data.recording import Recording, RecordingError
 
 if TYPE_CHECKING:
-    from delan_ros.estimation.wrench_frame import WrenchFrames
+    from delan_ros.data.wrench_frame import WrenchFrames
 
 log = logging.getLogger(__name__)
 

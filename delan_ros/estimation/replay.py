@@ -20,7 +20,7 @@ import numpy as np
 from delan_ros import topics as T
 from delan_ros.data.bag_wrench import wrench_in_tool0
 from delan_ros.estimation.core import BatchOutput, EstimatorConfig, EstimatorCore, make_model
-from delan_ros.estimation.wrench_frame import WrenchFrames
+from delan_ros.data.wrench_frame import WrenchFrames
 from delan_ros.metrics import nmse, r2, rmse
 from delan_ros.models.inference import DynamicsModel
 

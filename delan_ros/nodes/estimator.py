@@ -32,7 +32,7 @@ from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, make_model
 from delan_ros.estimation.gate import ModeGate
 from delan_ros.estimation.guard import InputGuard
 from delan_ros.estimation.sync import InputError, JointOrder, SyncedSample, Synchronizer
-from delan_ros.estimation.wrench_frame import (UnknownFrameError, frames_from_params,
+from delan_ros.data.wrench_frame import (UnknownFrameError, frames_from_params,
                                                tcp_offset_from_pose)
 from delan_ros.models.fast import keep_heap_memory
 from delan_ros.nodes.spin import declare_parameters, events_executor, spin_node

@@ -19,7 +19,7 @@ from delan_ros.data.bags import read_bag  # noqa: E402
 from delan_ros.estimation.contacts import synthesize  # noqa: E402
 from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, make_model  # noqa: E402
 from delan_ros.estimation.sync import SyncedSample  # noqa: E402
-from delan_ros.estimation.wrench_frame import wrench_tcp_to_tool0  # noqa: E402
+from delan_ros.data.wrench_frame import wrench_tcp_to_tool0  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.resources import resource_dir  # noqa: E402
 from delan_ros.robot.model import load_robot  # noqa: E402

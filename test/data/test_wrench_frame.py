@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from delan_ros.estimation.wrench_frame import (UnknownFrameError, WrenchFrames, tcp_offset_from_pose,
+from delan_ros.data.wrench_frame import (UnknownFrameError, WrenchFrames, tcp_offset_from_pose,
                                                wrench_tcp_to_tool0)
 from delan_ros.robot.model import load_robot
 
