@@ -133,7 +133,7 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
-    from delan_ros.diagnose.overlay import load_overlay
+    from delan_ros.sim.overlay import load_overlay
     from delan_ros.sim.effects import parse_effect_spec, validate_effects
     from delan_ros.sim.motor import NoiseModel
     from delan_ros.sim.simulate import SimConfig, simulate

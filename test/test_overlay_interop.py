@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from delan_ros.cli import main
-from delan_ros.diagnose.overlay import load_overlay
+from delan_ros.sim.overlay import load_overlay
 
 OVERLAY = Path(__file__).resolve().parents[1] / "docs" / "diagnose" / "ur10e_real_overlay.yaml"
 

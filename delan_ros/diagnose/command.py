@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from delan_ros.diagnose.data import DiagnoseData, load_diagnose_data
-from delan_ros.diagnose.overlay import load_overlay, write_overlay
+from delan_ros.sim.overlay import load_overlay, write_overlay
 from delan_ros.diagnose.report import compare_learned, markdown_summary, report_dict, write_report
 from delan_ros.diagnose.pipeline import diagnose
 from delan_ros.diagnose.results import Diagnosis

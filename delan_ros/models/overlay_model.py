@@ -18,11 +18,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from delan_ros.models.nominal import nominal_terms
 from delan_ros.models.prediction import Prediction, as_batch
 from delan_ros.robot.model import RobotModel, load_robot
+from delan_ros.sim.overlay import read_overlay
 
 OVERLAY_SUFFIXES = (".yaml", ".yml")
 NOT_APPLIED = ("time_delay",)
@@ -89,16 +89,8 @@ def load_overlay_model(path: str | Path, robot: str | None = None) -> OverlayMod
     Raises:
         ValueError: not an overlay, another robot, bad effects (naming the file).
     """
-    from delan_ros.diagnose.overlay import load_overlay
-
-    path = Path(path)
-    try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except yaml.YAMLError as error:
-        raise ValueError(f"{path}: not valid YAML ({error})") from error
-    name = raw.get("robot") if isinstance(raw, dict) else None
-    if name is None and robot is None:
+    overlay = read_overlay(path, robot)
+    if overlay.robot is None and robot is None:
         raise ValueError(f"{path}: overlay names no robot; give the robot")
-    effects = load_overlay(path, robot)
-    return OverlayModel(load_robot(str(robot if robot is not None else name)), effects,
+    return OverlayModel(load_robot(str(robot if robot is not None else overlay.robot)), overlay.effects,
                         name=str(path))

@@ -23,7 +23,7 @@ from delan_ros import topics as T
 from delan_ros.cli import main
 from delan_ros.data.bags import BagWriter, read_bag
 from delan_ros.data.datasets import load_dataset
-from delan_ros.diagnose.overlay import write_overlay
+from delan_ros.sim.overlay import write_overlay
 from delan_ros.estimation.core import load_estimator_params
 from delan_ros.data.wrench_frame import frames_from_params
 from delan_ros.robot.model import load_robot

@@ -11,7 +11,7 @@ from delan_ros.cli import main
 from delan_ros.data.bags import write_recording
 from delan_ros.data.recording import Recording
 from delan_ros.diagnose import diagnose
-from delan_ros.diagnose.overlay import load_overlay
+from delan_ros.sim.overlay import load_overlay
 from delan_ros.diagnose.report import compare_learned, report_dict
 from delan_ros.models.inference import NominalModel
 from delan_ros.robot import load_robot

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from delan_ros.diagnose.command import run_diagnose
-from delan_ros.diagnose.overlay import load_overlay
+from delan_ros.sim.overlay import load_overlay
 
 FRICTION = {"viscous_friction", "coulomb_friction", "stribeck", "asymmetric_coulomb"}
 

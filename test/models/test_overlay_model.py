@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from delan_ros.diagnose.overlay import write_overlay
+from delan_ros.sim.overlay import write_overlay
 from delan_ros.estimation.core import make_model
 from delan_ros.models.inference import load_model
 from delan_ros.resources import resource_dir

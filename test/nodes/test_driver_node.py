@@ -243,7 +243,7 @@ def test_no_model_warns_and_keeps_collision_detection_off_on_real_data(ros, capf
 
 
 def test_overlay_model_turns_collision_detection_on(ros, tmp_path) -> None:
-    from delan_ros.diagnose.overlay import write_overlay
+    from delan_ros.sim.overlay import write_overlay
 
     overlay = write_overlay(tmp_path / "unit.yaml", "ur10e", {"viscous_friction": {"b": [5.0] * 6}})
     est = EstimatorNode(cli_args=["--ros-args", "-p", f"model:={overlay}"])

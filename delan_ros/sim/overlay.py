@@ -11,6 +11,7 @@ An overlay names its robot and holds catalogue effects with their parameters, so
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -22,8 +23,16 @@ HEADER = ("# delan_ros params overlay: nominal model of params/{robot}.yaml + th
           "# (CONTRACT section 6 catalogue; usable with delan_ros.sim.effects.apply_effects).\n")
 
 
-def load_overlay(path: str | Path, robot: str | None = None) -> dict[str, dict[str, Any]]:
-    """Effects of an overlay file, validated; ``robot`` (if given) must match the overlay's robot.
+@dataclass(frozen=True)
+class Overlay:
+    """An overlay file read: the robot it names (None: a bare effects mapping) and its effects."""
+
+    robot: str | None
+    effects: dict[str, dict[str, Any]]
+
+
+def read_overlay(path: str | Path, robot: str | None = None) -> Overlay:
+    """The overlay file, effects validated; ``robot`` (if given) must match the overlay's robot.
 
     A bare mapping effect name -> parameters (the ``delan simulate --effects`` file) is accepted too.
 
@@ -45,9 +54,15 @@ def load_overlay(path: str | Path, robot: str | None = None) -> dict[str, dict[s
             and Path(str(robot)).stem != str(name):
         raise ValueError(f"{path}: overlay is for robot '{name}', not '{robot}'")
     try:
-        return validate_effects(raw.get("effects") or {})
+        effects = validate_effects(raw.get("effects") or {})
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
+    return Overlay(None if name is None else str(name), effects)
+
+
+def load_overlay(path: str | Path, robot: str | None = None) -> dict[str, dict[str, Any]]:
+    """The effects of an overlay file (:func:`read_overlay`)."""
+    return read_overlay(path, robot).effects
 
 
 def _rounded(x: Any, digits: int = 7) -> Any:
