@@ -331,7 +331,8 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
 def _run_bench(args: argparse.Namespace) -> int:
     import json
 
-    from delan_ros.models.bench import format_report, run_bench
+    from delan_ros.models.bench import format_report
+    from delan_ros.training.bench import run_bench
 
     report = run_bench(args.models, min_seconds=args.seconds, training=not args.no_training)
     args.report.parent.mkdir(parents=True, exist_ok=True)

@@ -10,8 +10,9 @@ entry), the nominal Pinocchio model and the vectorised nominal terms. ``batch*_u
 of 5 rounds of wall-clock time per sample, ``batch*_cpu_us`` the best round of process CPU time per
 sample (the cost of the computation itself, least disturbed by other processes on a shared
 machine). Everything runs under :func:`one_thread` (torch and every BLAS / OpenMP pool limited to
-one thread by threadpoolctl), so CPU time is at most the wall time. Also measures training throughput (samples/s). Weights are random: the speed of a model
-does not depend on their values.
+one thread by threadpoolctl), so CPU time is at most the wall time. Weights are random: the speed of a model does not depend on
+their values. The ``delan bench`` runner, which adds the training throughput, is
+:func:`delan_ros.training.bench.run_bench`.
 """
 
 from __future__ import annotations
@@ -20,13 +21,13 @@ import logging
 import os
 import time
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 import torch
 from threadpoolctl import threadpool_info, threadpool_limits
 
-from delan_ros.models.fast import keep_heap_memory
 from delan_ros.models.nominal import NominalModel, nominal_terms
 from delan_ros.models.registry import MODELS
 from delan_ros.models.trained import TrainedModel
@@ -52,13 +53,14 @@ def one_thread() -> Iterator[list[dict[str, Any]]]:
         torch.set_num_threads(before)
 
 
-def _make(name: str, robot: Any, config: ModelConfig | None = None) -> ZooModel:
+def make_model(name: str, robot: Any, config: ModelConfig | None = None) -> ZooModel:
+    """An untrained zoo model ``name`` for ``robot`` (random weights, unit normalisation)."""
     p = robot.params
     return ZooModel(name, config or ModelConfig(), gear_ratio=p.gear_ratio, drive_gain=p.drive_gain,
                     max_torque=p.max_torque, norm=Normalisation())
 
 
-def _inputs(n: int, seed: int = 0) -> list[np.ndarray]:
+def smooth_inputs(n: int, seed: int = 0) -> list[np.ndarray]:
     """q, qd, qdd, wrench of n consecutive samples of a smooth motion at 500 Hz."""
     rng = np.random.default_rng(seed)
     t = np.arange(n)[:, None] / 500.0 + rng.uniform(0, 10)
@@ -67,13 +69,17 @@ def _inputs(n: int, seed: int = 0) -> list[np.ndarray]:
     return [q, qd, qdd, 20.0 * np.sin(3 * t + np.arange(6))]
 
 
-def time_per_sample(fn: Callable[[], Any], batch: int, *, min_seconds: float = 0.3,
-                    min_calls: int = 3, cpu: bool = False) -> float | tuple[float, float]:
-    """Median-of-5-rounds wall time per sample [us] of ``fn`` processing ``batch`` samples.
+@dataclass(frozen=True)
+class Timing:
+    """Time per sample [us]: median of 5 rounds of wall time, best round of process CPU time."""
 
-    Returns:
-        the wall time, or (median wall, best-round process CPU time) per sample [us] when ``cpu``.
-    """
+    wall_us: float
+    cpu_us: float
+
+
+def time_per_sample(fn: Callable[[], Any], batch: int, *, min_seconds: float = 0.3,
+                    min_calls: int = 3) -> Timing:
+    """Wall and CPU time per sample [us] of ``fn`` processing ``batch`` samples (5 rounds)."""
     fn()  # warm-up
     rounds, cpu_rounds = [], []
     for _ in range(5):
@@ -83,17 +89,16 @@ def time_per_sample(fn: Callable[[], Any], batch: int, *, min_seconds: float = 0
             calls += 1
         rounds.append((time.perf_counter() - t0) / calls)
         cpu_rounds.append((time.process_time() - c0) / calls)
-    wall = float(np.median(rounds)) / batch * 1e6
-    return (wall, float(np.min(cpu_rounds)) / batch * 1e6) if cpu else wall
+    return Timing(float(np.median(rounds)) / batch * 1e6, float(np.min(cpu_rounds)) / batch * 1e6)
 
 
-def _row(fn: Callable[..., Any], batches: dict[int, list[np.ndarray]], min_seconds: float
-         ) -> dict[str, float]:
+def timing_row(fn: Callable[..., Any], batches: dict[int, list[np.ndarray]], min_seconds: float
+               ) -> dict[str, float]:
     """batch1_us, batch1000_us (wall) and batch1_cpu_us, batch1000_cpu_us of fn(q, qd, qdd, wrench)."""
     row: dict[str, float] = {}
     for batch, (q, qd, qdd, w) in batches.items():
-        wall, cpu = time_per_sample(lambda: fn(q, qd, qdd, w), batch, min_seconds=min_seconds, cpu=True)
-        row[f"batch{batch}_us"], row[f"batch{batch}_cpu_us"] = wall, cpu
+        timing = time_per_sample(lambda: fn(q, qd, qdd, w), batch, min_seconds=min_seconds)
+        row[f"batch{batch}_us"], row[f"batch{batch}_cpu_us"] = timing.wall_us, timing.cpu_us
     return row
 
 
@@ -143,55 +148,13 @@ class NaiveAutogradMKF:
             return (tau / net.drive_gain(torch, P)).numpy()
 
 
-def training_throughput(name: str, robot: Any, *, steps: int = 15, batch: int = 256) -> float:
-    """Training samples/s of one model (Adam steps on random data, current + kinematic loss)."""
-    from delan_ros.training.losses import total_loss
-
-    net = _make(name, robot)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
-    q, qd, qdd, w = (torch.as_tensor(x) for x in _inputs(batch, 1))
-    b = {"q": q, "qd": qd, "qdd": qdd, "wrench": w, "current": torch.zeros(batch, 6),
-         "z": torch.tanh(qd), "p": torch.zeros(batch, 3),
-         "R": torch.eye(3, dtype=torch.float64).expand(batch, 3, 3), "twist_local": w}
-    weight = torch.ones(6, dtype=torch.float64)
-    nominal = None
-    if net.uses_nominal:
-        nominal = {k: torch.as_tensor(v) for k, v in nominal_terms(
-            robot, q.numpy(), qd.numpy(), rigid=net.nominal_rigid, kinematics=net.nominal_kinematics).items()}
-
-    def step() -> None:
-        terms = net.terms(torch, net.torch_params(), q, qd, qdd, w if net.spec.uses_wrench else None,
-                          b["z"] if net.uses_presliding else None, nominal)
-        loss, _ = total_loss(terms, b, weight, 1.0)
-        opt.zero_grad()
-        loss.backward()
-        opt.step()
-
-    step()
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        step()
-    return steps * batch / (time.perf_counter() - t0)
-
-
-def run_bench(models: Sequence[str] | None = None, robot: str = "ur10e", *,
-              min_seconds: float = 0.3, training: bool = True) -> dict[str, Any]:
-    """The ``delan bench`` report: inference us/sample at batch 1 and 1000 + baselines + training.
+def inference_report(models: Sequence[str] | None, robot: str, min_seconds: float) -> dict[str, Any]:
+    """Inference us/sample at batch 1 and 1000 of ``models`` (default: all) and the baselines.
 
     Returns:
-        ``{"inference": {name: {"batch1_us", "batch1000_us"}}, "baselines": [...],
-        "training": {name: {"samples_per_s"}}, "threads": 1, "device": ...}``
+        ``{"inference": {name: {"batch1_us", "batch1000_us", ...}}, "baselines": [...],
+        "training": {}, "threads": 1, "device": ...}``; call it under :func:`one_thread`.
     """
-    keep_heap_memory()  # as in the estimator node (an explicit opt-in of the program)
-    with one_thread() as pools:
-        report = _run(models, robot, min_seconds, training)
-    report["thread_pools"] = {f"{p['internal_api']} ({p['prefix']})": p["num_threads"]
-                              for p in pools}
-    return report
-
-
-def _run(models: Sequence[str] | None, robot: str, min_seconds: float, training: bool
-         ) -> dict[str, Any]:
     from delan_ros.models.nominal_batch import BatchNominal
 
     robot_model = load_robot(robot)
@@ -203,25 +166,25 @@ def _run(models: Sequence[str] | None, robot: str, min_seconds: float, training:
                                             "nominal-vectorised", "nominal-vectorised[float32]"],
                               "targets_us": {"batch1_us": 100.0, "batch1000_us": 5.0},
                               "load_average_start": list(os.getloadavg())}
-    batches = {1: _inputs(1), 1000: _inputs(1000)}
+    batches = {1: smooth_inputs(1), 1000: smooth_inputs(1000)}
     for name in names:
-        model = TrainedModel(_make(name, robot_model), robot=robot_model.name,
+        model = TrainedModel(make_model(name, robot_model), robot=robot_model.name,
                              joint_names=robot_model.joint_names, robot_model=robot_model)
-        report["inference"][name] = _row(model.predict, batches, min_seconds)
+        report["inference"][name] = timing_row(model.predict, batches, min_seconds)
         log.info("%s: %s", name, report["inference"][name])
     for name in ("delan-mkf", "delan-mjf"):
         if name in names:  # the generic path (ZooModel.terms with numpy) of the same model
-            model = TrainedModel(_make(name, robot_model), robot=robot_model.name,
+            model = TrainedModel(make_model(name, robot_model), robot=robot_model.name,
                                  joint_names=robot_model.joint_names, robot_model=robot_model)
-            report["inference"][f"{name}[reference]"] = _row(model.predict_reference, batches, min_seconds)
+            report["inference"][f"{name}[reference]"] = timing_row(model.predict_reference, batches, min_seconds)
             model.batch_float32 = False  # the fused path with float64 batches
-            report["inference"][f"{name}[float64]"] = _row(model.predict, batches, min_seconds)
+            report["inference"][f"{name}[float64]"] = timing_row(model.predict, batches, min_seconds)
     for name in ("delan-mkf", "delan-mjf"):  # the same heads without the Pinocchio prior calls
         if name in names:
-            net = _make(name, robot_model, ModelConfig(prior="init", kin_prior="pretrain"))
+            net = make_model(name, robot_model, ModelConfig(prior="init", kin_prior="pretrain"))
             model = TrainedModel(net, robot=robot_model.name, joint_names=robot_model.joint_names)
-            report["inference"][f"{name}[network-only]"] = _row(model.predict, batches, min_seconds)
-    naive = NaiveAutogradMKF(_make("delan-mkf", robot_model), robot_model)
+            report["inference"][f"{name}[network-only]"] = timing_row(model.predict, batches, min_seconds)
+    naive = NaiveAutogradMKF(make_model("delan-mkf", robot_model), robot_model)
     nominal = NominalModel(robot_model)
     vectorised = BatchNominal(robot_model)
     f32 = lambda x: np.atleast_2d(x).astype(np.float32)  # noqa: E731
@@ -230,12 +193,8 @@ def _run(models: Sequence[str] | None, robot: str, min_seconds: float, training:
                           np.atleast_2d(q), np.atleast_2d(qd), kinematics="kf")),
                       ("nominal-vectorised[float32]", lambda q, qd, qdd, w: vectorised.terms(
                           f32(q), f32(qd), kinematics="kf"))):
-        report["inference"][label] = _row(fn, batches, min_seconds)
+        report["inference"][label] = timing_row(fn, batches, min_seconds)
     report["load_average_end"] = list(os.getloadavg())
-    if training:
-        for name in ("delan-motor", "delan-mkf", "delan-mjf", "ffnn"):
-            if name in names:
-                report["training"][name] = {"samples_per_s": training_throughput(name, robot_model)}
     return report
 
 

@@ -134,7 +134,7 @@ def inference(cell: dict[str, Any]) -> dict[str, Any]:
     """Per-sample prediction time [us] at batch 1 and 1000 (one thread) of an untrained model."""
     import torch
 
-    from delan_ros.models.bench import _inputs, _make, _row
+    from delan_ros.models.bench import make_model, smooth_inputs, timing_row
     from delan_ros.models.trained import TrainedModel
     from delan_ros.robot import load_robot
     from delan_ros.training.variants import variant_config
@@ -142,9 +142,9 @@ def inference(cell: dict[str, Any]) -> dict[str, Any]:
     torch.set_num_threads(1)
     robot = load_robot(cell["robot"])
     mc = variant_config(cell["model"], cell["variant"]).model_config
-    net = _make(cell["model"], robot, mc)
+    net = make_model(cell["model"], robot, mc)
     model = TrainedModel(net, robot=robot.name, joint_names=robot.joint_names, robot_model=robot)
-    return _row(model.predict, {1: _inputs(1), 1000: _inputs(1000)}, cell["seconds"])
+    return timing_row(model.predict, {1: smooth_inputs(1), 1000: smooth_inputs(1000)}, cell["seconds"])
 
 
 KINDS = {"train_eval": train_eval, "tracking": tracking, "inference": inference}
