@@ -16,7 +16,7 @@ import platform
 import time
 from pathlib import Path
 
-from delan_ros.excite.chain import UNIT_EFFECTS, ChainConfig, run_chain
+from delan_ros.own_arm import UNIT_EFFECTS, ChainConfig, run_chain
 
 
 def main() -> None:

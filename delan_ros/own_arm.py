@@ -5,7 +5,8 @@ fixture plays a *simulated unit* along each (the simulator's motor effects with 
 nominal model's none and unlike the preset's, sensor noise) -> ``delan rtde-record`` (the real
 ur_rtde client on loopback) -> ``delan train`` on the identification run -> ``delan replay`` on the
 check run, never seen in training: its R² is the held-out score. Every step goes through
-``delan <verb>`` (:func:`delan_ros.cli.main`); used by the CI test and ``bench/bench_own_arm.py``.
+``delan <verb>`` (:func:`delan_ros.cli.main`); used by the CI test and ``bench/bench_own_arm.py``. It
+drives the CLI, so it is the top layer of the package (test/test_import_graph.py).
 """
 
 from __future__ import annotations

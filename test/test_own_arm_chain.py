@@ -13,7 +13,7 @@ import pytest
 pytest.importorskip("rtde_receive")
 
 from delan_ros.data.bags import read_bag  # noqa: E402
-from delan_ros.excite.chain import ChainConfig, run_chain  # noqa: E402
+from delan_ros.own_arm import ChainConfig, run_chain  # noqa: E402
 from delan_ros.metrics import r2  # noqa: E402
 
 # CI size: 14 s identification run, 12 s check run (real time at 500 Hz), a few training epochs.
