@@ -1,4 +1,5 @@
-"""The package's imports point one way: no cycle, function-local imports included."""
+"""The package's imports point one way: no cycle, and every import (function-local ones included)
+points to a module of the same or a lower layer of :data:`LAYERS`."""
 
 from __future__ import annotations
 
@@ -6,6 +7,31 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "delan_ros"
+
+# The layers of delan_ros, bottom to top: a folder (or top-level module) of the package imports only
+# from its own layer and the ones below. "__init__" is the package itself (its version).
+LAYERS = (
+    "__init__",
+    "resources",    # files of the package (params, bags, models) found installed or in the tree
+    "topics",       # topic names, message types, frames (CONTRACT)
+    "joint_names",
+    "metrics",
+    "robot",        # robot params and the Pinocchio model
+    "data",         # bags, importers, recordings, frames, datasets
+    "sim",          # the effect catalogue, overlays, the simulator
+    "models",       # nominal and learned models, inference
+    "training",
+    "estimation",   # the estimator core, replay
+    "diagnose",
+    "excite",
+    "rtde",
+    "reproduce",
+    "nodes",        # thin rclpy shells
+    "cli_args",
+    "cli_robot",
+    "cli",          # the one CLI module
+    "own_arm",      # the own-arm chain: drives the CLI
+)
 
 
 def import_graph(package: Path) -> dict[str, dict[str, int]]:
@@ -86,6 +112,41 @@ def cycles(graph: dict[str, dict[str, int]]) -> list[list[str]]:
 
 def _describe(graph: dict[str, dict[str, int]], comp: list[str]) -> str:
     return "; ".join(f"{a}:{line} -> {b}" for a in comp for b, line in graph[a].items() if b in comp)
+
+
+def layer(module: str) -> str:
+    """The layer of a module: the first name below the package (``delan_ros.data.cdr`` -> data)."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def upward_imports(graph: dict[str, dict[str, int]], layers: tuple[str, ...] = LAYERS) -> list[str]:
+    """``module:line -> imported (layer < layer)`` for every import of a higher layer."""
+    rank = {name: k for k, name in enumerate(layers)}
+    return [f"{a}:{line} -> {b} ({layer(a)} < {layer(b)})" for a, deps in sorted(graph.items())
+            for b, line in deps.items() if rank[layer(b)] > rank[layer(a)]]
+
+
+def test_every_module_is_in_a_layer() -> None:
+    missing = sorted({layer(m) for m in import_graph(PACKAGE)} - set(LAYERS))
+    assert not missing, f"place these in LAYERS (test/test_import_graph.py): {missing}"
+
+
+def test_imports_point_to_the_same_or_a_lower_layer() -> None:
+    up = upward_imports(import_graph(PACKAGE))
+    assert not up, "upward imports:\n" + "\n".join(up)
+
+
+def test_an_upward_function_local_import_is_found(tmp_path: Path) -> None:
+    pkg = tmp_path / "toy"
+    (pkg / "low").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "low" / "__init__.py").write_text("")
+    (pkg / "low" / "a.py").write_text("def f():\n    from toy import high\n    return high\n")
+    (pkg / "high.py").write_text("from toy.low import a\n")
+    graph = import_graph(pkg)
+    assert upward_imports(graph, ("__init__", "low", "high")) == ["toy.low.a:2 -> toy.high (low < high)"]
+    assert upward_imports(graph, ("__init__", "high", "low")) == ["toy.high:1 -> toy.low.a (high < low)"]
 
 
 def test_the_package_has_no_import_cycle() -> None:
