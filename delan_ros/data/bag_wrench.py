@@ -76,8 +76,9 @@ def wrench_in_tool0(rec: Recording, frames: WrenchFrames | None = None, *,
 def measured_tcp_offset(rec: Recording, *, topics: Mapping[str, str] | None = None,
                         robot: str | Path | None = None) -> tuple[np.ndarray | None, str | None]:
     """The TCP offset [x, y, z, rx, ry, rz] in tool0 from the bag's TCP pose against the flange
-    forward kinematics at the same instants (joint positions interpolated), the median over the
-    first :data:`POSE_SAMPLES` poses; (None, None) without a pose inside the run.
+    forward kinematics at the same instants (joint positions interpolated), over the first
+    :data:`POSE_SAMPLES` poses (median position, mean rotation); (None, None) without a pose inside
+    the run.
 
     The pose topic: the one ``topics`` maps ``/tcp_pose`` to, else the driver's
     ``tcp_pose_broadcaster/pose`` (any namespace), else ``/tcp_pose``.
@@ -113,9 +114,9 @@ def measured_tcp_offset(rec: Recording, *, topics: Mapping[str, str] | None = No
     t_rec = (rec.stamps - rec.stamps[0]) * 1e-9
     q = np.stack([np.interp(t, t_rec, rec.q[:, j]) for j in range(rec.q.shape[1])], axis=1)
     model = load_robot(robot or rec.meta.get("robot") or "ur10e")
-    offsets = [tcp_offset_from_pose(*model.fk(qk), pose[:3], pose[3:])
-               for qk, pose in zip(q, np.asarray(poses))]
-    return np.median(np.asarray(offsets), axis=0), topic
+    p_fk, rot_fk = model.pose_batch(q)
+    pose = np.asarray(poses)
+    return tcp_offset_from_pose(p_fk, rot_fk, pose[:, :3], pose[:, 3:]), topic
 
 
 def _dropped(rec: Recording, warning: str) -> tuple[Recording, str]:

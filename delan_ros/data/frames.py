@@ -1,4 +1,5 @@
-"""Frame conversions of RTDE data: rotation vectors, quaternions and wrenches (batch, numpy only).
+"""Frame conversions of RTDE data: rotation vectors, quaternions and wrenches (batch; rotations by
+scipy's ``Rotation``, vectorised), and the TCP-offset estimator.
 
 UR's ``actual_TCP_force`` is the external wrench acting on the robot at the TCP (payload-compensated),
 expressed in the base frame: force [N] and torque about the TCP [N m]. The CONTRACT wrench is the
@@ -14,6 +15,7 @@ currents can flip it in one place.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 WRENCH_SIGN_RTDE = 1.0  # actual_TCP_force is already "environment on robot": no sign flip
 
@@ -27,48 +29,31 @@ def _rows(a: np.ndarray, width: int, what: str) -> tuple[np.ndarray, bool]:
     return arr, single
 
 
+def _canonical(quat: np.ndarray) -> np.ndarray:
+    """Quaternions [qx, qy, qz, qw] with qw >= 0 (the same rotation)."""
+    return quat * np.where(quat[:, 3:] < 0, -1.0, 1.0)
+
+
 def rotvec_to_matrix(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrices from rotation vectors (axis * angle [rad]); (3,) -> (3,3), (N,3) -> (N,3,3)."""
     r, single = _rows(rotvec, 3, "rotvec")
-    theta = np.linalg.norm(r, axis=1)
-    small = theta < 1e-12
-    safe = np.where(small, 1.0, theta)
-    k = r / safe[:, None]
-    kx, ky, kz = k[:, 0], k[:, 1], k[:, 2]
-    zero = np.zeros_like(kx)
-    skew = np.stack([np.stack([zero, -kz, ky], -1), np.stack([kz, zero, -kx], -1),
-                     np.stack([-ky, kx, zero], -1)], axis=1)
-    s = np.sin(theta)[:, None, None]
-    c = (1.0 - np.cos(theta))[:, None, None]
-    out = np.eye(3)[None] + s * skew + c * (skew @ skew)
-    out[small] = np.eye(3)
+    out = Rotation.from_rotvec(r).as_matrix()
     return out[0] if single else out
 
 
 def rotvec_to_quaternion(rotvec: np.ndarray) -> np.ndarray:
     """Unit quaternions [qx, qy, qz, qw] (qw >= 0) from rotation vectors; (3,) or (N,3)."""
     r, single = _rows(rotvec, 3, "rotvec")
-    theta = np.linalg.norm(r, axis=1)
-    half = 0.5 * theta
-    # sin(theta/2)/theta, with its limit 1/2 at theta -> 0
-    scale = np.where(theta < 1e-8, 0.5 - theta ** 2 / 48.0, np.sin(half) / np.where(theta == 0, 1, theta))
-    q = np.concatenate([r * scale[:, None], np.cos(half)[:, None]], axis=1)
-    q *= np.where(q[:, 3:] < 0, -1.0, 1.0)
+    q = _canonical(Rotation.from_rotvec(r).as_quat())
     return q[0] if single else q
 
 
 def quaternion_to_matrix(quat: np.ndarray) -> np.ndarray:
     """Rotation matrices from quaternions [qx, qy, qz, qw] (normalised here); (4,) or (N,4)."""
     q, single = _rows(quat, 4, "quaternion")
-    norm = np.linalg.norm(q, axis=1, keepdims=True)
-    if np.any(norm < 1e-12):
+    if np.any(np.linalg.norm(q, axis=1) < 1e-12):
         raise ValueError("quaternion of zero length")
-    x, y, z, w = (q / norm).T
-    out = np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
-        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
-        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
-    ], axis=1)
+    out = Rotation.from_quat(q).as_matrix()
     return out[0] if single else out
 
 
@@ -141,21 +126,35 @@ def tcp_to_tool0(p_tcp: np.ndarray, rot_tcp: np.ndarray, tcp_offset: np.ndarray
 
 
 def matrix_to_rotvec(rot: np.ndarray) -> np.ndarray:
-    """Rotation vector (3,) of one rotation matrix (angle in [0, pi])."""
-    import pinocchio as pin
-
-    return np.asarray(pin.log3(np.asarray(rot, dtype=np.float64)))
+    """Rotation vectors (angle in [0, pi]) of rotation matrices; (3,3) -> (3,), (N,3,3) -> (N,3)."""
+    r = np.asarray(rot, dtype=np.float64)
+    out = Rotation.from_matrix(r.reshape(-1, 3, 3)).as_rotvec()
+    return out[0] if r.ndim == 2 else out
 
 
 def matrix_to_quaternion(rot: np.ndarray) -> np.ndarray:
     """Unit quaternions [qx, qy, qz, qw] (qw >= 0) of rotation matrices; (3,3) or (N,3,3)."""
-    import pinocchio as pin
-
     r = np.asarray(rot, dtype=np.float64)
-    single = r.ndim == 2
-    r = r.reshape(-1, 3, 3)
-    out = np.empty((r.shape[0], 4))
-    for k in range(r.shape[0]):
-        out[k] = pin.Quaternion(r[k]).coeffs()  # x, y, z, w
-    out *= np.where(out[:, 3:] < 0, -1.0, 1.0)
-    return out[0] if single else out
+    out = _canonical(Rotation.from_matrix(r.reshape(-1, 3, 3)).as_quat())
+    return out[0] if r.ndim == 2 else out
+
+
+def estimate_tcp_offset(tool0_positions: np.ndarray, tool0_rotations: np.ndarray,
+                        tcp_positions: np.ndarray, tcp_rotations: np.ndarray) -> np.ndarray:
+    """The TCP offset (UR pose of the TCP in tool0) from TCP poses against tool0 poses (forward
+    kinematics) of the same instants: the one estimator of the driver, the bridge and the importers.
+
+    Args:
+        tool0_positions, tool0_rotations: (N, 3), (N, 3, 3) tool0 in base (one sample: (3,), (3, 3)).
+        tcp_positions, tcp_rotations: (N, 3), (N, 3, 3) the TCP in base at the same instants.
+    Returns:
+        (6,) [x, y, z, rx, ry, rz]: the median position (robust to a stray sample) and the mean
+        rotation (scipy's ``Rotation.mean``, the chordal L2 mean: a median of rotation-vector
+        components is no rotation average).
+    """
+    rot0 = np.asarray(tool0_rotations, dtype=np.float64).reshape(-1, 3, 3)
+    lever = np.asarray(tcp_positions, dtype=np.float64).reshape(-1, 3) \
+        - np.asarray(tool0_positions, dtype=np.float64).reshape(-1, 3)
+    pos = np.einsum("nji,nj->ni", rot0, lever)
+    rel = np.swapaxes(rot0, 1, 2) @ np.asarray(tcp_rotations, dtype=np.float64).reshape(-1, 3, 3)
+    return np.concatenate([np.median(pos, axis=0), Rotation.from_matrix(rel).mean().as_rotvec()])

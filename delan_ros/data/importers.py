@@ -29,7 +29,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from delan_ros.data.frames import (matrix_to_quaternion, matrix_to_rotvec, rotvec_to_matrix,
+from delan_ros.data.frames import (estimate_tcp_offset, matrix_to_quaternion, rotvec_to_matrix,
                                    rtde_pose_to_pose7, shift_twist_point, shift_wrench_point,
                                    tcp_to_tool0, wrench_base_to_tool0)
 from delan_ros.data.recording import Recording, RecordingError
@@ -367,16 +367,12 @@ def _tcp_offset(value: TcpOffset, params: RobotParams, q: np.ndarray, p_tcp: np.
         from delan_ros.robot import load_robot
 
         p_fk, rot_fk = load_robot(params).pose_batch(q)
-        rel = np.einsum("nji,nj->ni", rot_fk, p_tcp - p_fk)
-        pos = np.median(rel, axis=0)
-        spread = float(np.abs(rel - pos).max())
+        offset = estimate_tcp_offset(p_fk, rot_fk, p_tcp, rot_tcp)
+        spread = float(np.abs(np.einsum("nji,nj->ni", rot_fk, p_tcp - p_fk) - offset[:3]).max())
         if spread > AUTO_TCP_SPREAD_M:
             raise RecordingError(f"{path}: actual_TCP_pose does not follow the {params.name} model's "
                                  f"kinematics (TCP offset varies by {spread:.3f} m): wrong robot? "
                                  "give the TCP offset instead of 'auto'")
-        rot = np.swapaxes(rot_fk, 1, 2) @ rot_tcp
-        vecs = np.array([matrix_to_rotvec(r) for r in rot[:: max(1, len(rot) // 100)]])
-        offset = np.concatenate([pos, np.median(vecs, axis=0)])
         log.info("%s: estimated TCP offset %s", path, np.round(offset, 4))
         return offset
     off = np.asarray(value, dtype=np.float64).reshape(-1)

@@ -39,13 +39,11 @@ def wrench_tcp_to_tool0(wrench: np.ndarray, tcp_offset: Sequence[float]) -> np.n
 
 def tcp_offset_from_pose(tool0_position: np.ndarray, tool0_rotation: np.ndarray,
                          tcp_position: np.ndarray, tcp_quaternion: np.ndarray) -> np.ndarray:
-    """The TCP offset [x, y, z, rx, ry, rz] in tool0 from the TCP pose (position, quaternion
-    [qx, qy, qz, qw], both in base) and the tool0 pose (forward kinematics) at the same instant."""
-    rot0 = np.asarray(tool0_rotation, dtype=float).reshape(3, 3)
-    rot_tcp = frames.quaternion_to_matrix(np.asarray(tcp_quaternion, dtype=float).reshape(4))
-    p = rot0.T @ (np.asarray(tcp_position, dtype=float).reshape(3)
-                  - np.asarray(tool0_position, dtype=float).reshape(3))
-    return np.concatenate([p, frames.matrix_to_rotvec(rot0.T @ rot_tcp.reshape(3, 3)).reshape(3)])
+    """The TCP offset [x, y, z, rx, ry, rz] in tool0 from TCP poses (positions, quaternions
+    [qx, qy, qz, qw], in base) and tool0 poses (forward kinematics) at the same instants: one
+    sample ((3,), (3, 3), (3,), (4,)) or N (:func:`~delan_ros.data.frames.estimate_tcp_offset`)."""
+    return frames.estimate_tcp_offset(tool0_position, tool0_rotation, tcp_position,
+                                      frames.quaternion_to_matrix(tcp_quaternion))
 
 
 def frames_from_params(params: Mapping[str, Any]) -> "WrenchFrames":

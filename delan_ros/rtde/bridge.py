@@ -21,6 +21,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from delan_ros.data import frames
 from delan_ros.rtde import convert
 from delan_ros.rtde.probe import ProbeResult, RtdeConnectionError, RtdeRecipeError, probe
 from delan_ros.rtde.protocol import DEFAULT_PORT
@@ -357,7 +358,7 @@ class RtdeBridge:
             return
         pos, rot = model.fk(sample.q)
         pose6 = np.asarray(sample.raw["actual_TCP_pose"], dtype=float)
-        estimate = convert.estimate_tcp_offset(pos[None], rot[None], pose6)
+        estimate = frames.estimate_tcp_offset(pos, rot, pose6[:3], frames.rotvec_to_matrix(pose6[3:]))
         configured = np.zeros(6) if self.tcp_offset is None else self.tcp_offset
         if (np.linalg.norm(estimate[:3] - configured[:3]) > 0.01
                 or np.linalg.norm(estimate[3:] - configured[3:]) > 0.02):

@@ -91,21 +91,3 @@ def rtde_tcp_force(wrench_tool0: np.ndarray, pose7: np.ndarray) -> np.ndarray:
     pose7 = np.atleast_2d(np.asarray(pose7, dtype=float))
     return frames.wrench_tool0_to_base(np.atleast_2d(np.asarray(wrench_tool0, dtype=float)),
                                        frames.quaternion_to_matrix(pose7[:, 3:]))
-
-
-def estimate_tcp_offset(tool0_positions: np.ndarray, tool0_rotations: np.ndarray,
-                        tcp_pose: np.ndarray) -> np.ndarray:
-    """The TCP offset (UR pose of the TCP in tool0) implied by tool0 forward kinematics.
-
-    Args:
-        tool0_positions: (N, 3) tool0 positions in base from FK of ``actual_q``.
-        tool0_rotations: (N, 3, 3) tool0 orientations from FK.
-        tcp_pose: (N, 6) RTDE ``actual_TCP_pose`` of the same samples.
-    Returns:
-        (6,) [x, y, z, rx, ry, rz]: median position, mean rotation.
-    """
-    tcp_pose = np.atleast_2d(np.asarray(tcp_pose, dtype=float))
-    rot = np.asarray(tool0_rotations, dtype=float).reshape(-1, 3, 3)
-    pos = np.einsum("nji,nj->ni", rot, tcp_pose[:, :3] - np.atleast_2d(tool0_positions))
-    rel = np.einsum("nji,njk->nik", rot, frames.rotvec_to_matrix(tcp_pose[:, 3:]).reshape(-1, 3, 3))
-    return np.hstack([np.median(pos, axis=0), Rotation.from_matrix(rel).mean().as_rotvec()])

@@ -211,8 +211,10 @@ def test_known_corrupt_shared_rows(ur10e_real: Path) -> None:
     assert not math.isnan(report.rate_hz) and abs(report.rate_hz - 100) < 1
 
 
-def _offset_csv(path: Path, offset: np.ndarray, n: int = 60) -> tuple[Path, dict[str, np.ndarray]]:
-    """A recorder CSV made with the UR5 model and a TCP offset; returns the flange truth."""
+def _offset_csv(path: Path, offset: np.ndarray, n: int = 60, wobble: float = 0.0
+                ) -> tuple[Path, dict[str, np.ndarray]]:
+    """A recorder CSV made with the UR5 model and a TCP offset (its rotation about the TCP's z off by
+    +-``wobble`` rad, alternating, as a sensor's noise); returns the flange truth."""
     from delan_ros.data.frames import matrix_to_quaternion
     from delan_ros.robot import load_robot
 
@@ -223,7 +225,7 @@ def _offset_csv(path: Path, offset: np.ndarray, n: int = 60) -> tuple[Path, dict
     p0, r0 = robot.pose_batch(q)
     r_off = rotvec_to_matrix(offset[3:])
     p_tcp = p0 + r0 @ offset[:3]
-    r_tcp = r0 @ r_off
+    r_tcp = r0 @ r_off @ rotvec_to_matrix(np.outer(wobble * (-1.0) ** np.arange(n), [0, 0, 1]))
     import pinocchio as pin
     rv = np.array([pin.log3(r) for r in r_tcp])
     twist0 = np.einsum("nij,nj->ni", robot.jacobian_batch(q), qd)
@@ -240,6 +242,18 @@ def _offset_csv(path: Path, offset: np.ndarray, n: int = 60) -> tuple[Path, dict
     path.write_text(",".join(header) + "\n" + "\n".join(",".join(repr(float(v)) for v in r)
                                                       for r in table) + "\n")
     return path, {"p": p0, "quat": matrix_to_quaternion(r0), "twist": twist0, "wrench": f_tool}
+
+
+def test_auto_tcp_offset_of_a_tool_turned_half_a_turn(tmp_path: Path) -> None:
+    """rz = pi +- 1e-4: the poses' rotation vectors flip between about +pi z and -pi z; the offset is
+    their mean rotation (a median of the vector components would be about no rotation)."""
+    offset = np.array([0.01, -0.02, 0.17, 0.0, 0.0, np.pi])
+    path, truth = _offset_csv(tmp_path / "tcp.csv", offset, wobble=1e-4)
+    rec, report = import_csv(path, "ur5", tcp_offset="auto")
+    np.testing.assert_allclose(rotvec_to_matrix(report.tcp_offset[3:]), rotvec_to_matrix(offset[3:]),
+                               atol=1e-6)
+    np.testing.assert_allclose(report.tcp_offset[:3], offset[:3], atol=1e-9)
+    assert np.allclose(rec.tcp_pose[:, :3], truth["p"], atol=1e-6)
 
 
 @pytest.mark.parametrize("how", ["given", "auto"])
