@@ -5,7 +5,6 @@ loopback) -> delan train -> delan replay on a held-out check run and the estimat
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -36,14 +36,14 @@ def write_urscript(path: Path, q: np.ndarray, rate_hz: float, *, title: str) -> 
     Returns the file size [bytes]. Run it from the pendant or with ur_rtde's ``sendCustomScript``.
     """
     dt = 1.0 / rate_hz
-    lines = [f"def delan_excite():",
+    lines = ["def delan_excite():",
              f"  # {title}",
-             f"  textmsg(\"delan excite: moving to the start pose\")",
+             "  textmsg(\"delan excite: moving to the start pose\")",
              f"  movej({_vec(q[0])}, a={MOVEJ_START[0]}, v={MOVEJ_START[1]})",
-             f"  def s(q):",
+             "  def s(q):",
              f"    servoj(q, t={dt:g}, lookahead_time={SERVOJ_LOOKAHEAD_S:g}, gain={SERVOJ_GAIN})",
-             f"  end",
-             f"  textmsg(\"delan excite: excitation started\")"]
+             "  end",
+             "  textmsg(\"delan excite: excitation started\")"]
     lines += [f"  s({_vec(row)})" for row in q]
     lines += ["  stopj(2.0)", "  textmsg(\"delan excite: done\")", "end", "delan_excite()", ""]
     text = "\n".join(lines)

@@ -10,8 +10,8 @@ entry), the nominal Pinocchio model and the vectorised nominal terms. ``batch*_u
 of 5 rounds of wall-clock time per sample, ``batch*_cpu_us`` the best round of process CPU time per
 sample (the cost of the computation itself, least disturbed by other processes on a shared
 machine). Everything runs under :func:`one_thread` (torch and every BLAS / OpenMP pool limited to
-one thread by threadpoolctl), so CPU time is at most the wall time. Weights are random: the speed of a model does not depend on
-their values. The ``delan bench`` runner, which adds the training throughput, is
+one thread by threadpoolctl), so CPU time is at most the wall time. Weights are random: the speed
+of a model does not depend on their values. The ``delan bench`` runner, which adds the training throughput, is
 :func:`delan_ros.training.bench.run_bench`.
 """
 

@@ -46,7 +46,8 @@ class GridStats:
                 "cell_seconds_mean": round(busy / len(self.cell_seconds), 2) if self.cell_seconds else None,
                 "cell_cpu_seconds_total": round(cpu, 1),
                 "cell_cpu_seconds_mean": round(cpu / len(self.cell_cpu_seconds), 2) if self.cell_cpu_seconds else None,
-                "cells_per_hour": round(3600 * self.computed / self.wall_s, 1) if self.wall_s > 0 and self.computed else None}
+                "cells_per_hour": (round(3600 * self.computed / self.wall_s, 1)
+                                   if self.wall_s > 0 and self.computed else None)}
 
 
 def _cost(cell: dict[str, Any]) -> int:
@@ -70,7 +71,8 @@ def start_ray(address: str | None = None, workers: int = 2) -> bool:
     try:
         import ray
     except ImportError:
-        raise RuntimeError("delan reproduce needs Ray: pip install 'delan_ros[reproduce]' (or pip install -r requirements.txt)") from None
+        raise RuntimeError("delan reproduce needs Ray: pip install 'delan_ros[reproduce]' "
+                           "(or pip install -r requirements.txt)") from None
     if ray.is_initialized():
         return False
     root = str(PACKAGE.parent)

@@ -3,7 +3,8 @@
 One :class:`RobotModel` holds one Pinocchio model and one data (Pinocchio's model/data split: create
 one RobotModel per thread). Algorithms never change a model: :meth:`RobotModel.with_payload`,
 :meth:`~RobotModel.with_gravity` and :meth:`~RobotModel.with_armature` return new ones, and
-:func:`payload_inertia` is the one place a payload is built and checked. Frames: ``base`` = DH frame 0 (the universe), ``tool0`` = DH frame 6.
+:func:`payload_inertia` is the one place a payload is built and checked. Frames: ``base`` = DH frame 0
+(the universe), ``tool0`` = DH frame 6.
 Wrenches are those exerted by the environment on the flange, expressed in tool0 (CONTRACT section 2).
 """
 

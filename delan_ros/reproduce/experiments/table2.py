@@ -79,7 +79,8 @@ def summarise(results: Results, sizes: Sizes) -> dict[str, Any]:
                      f"({compare(ours, paper)}; {why}); as the paper describes it {fmt(as_paper)} "
                      f"({compare(as_paper, paper)}, from scratch at these training sizes)")
         goals.append(goal(f"Table 2 {env} >= {target}", None if ours is None else ours >= target,
-                          f"delan-motor {fmt(ours)} ({fmt(None if ours is None else ours - target, '+.4f')} vs the goal)"))
+                          f"delan-motor {fmt(ours)} "
+                          f"({fmt(None if ours is None else ours - target, '+.4f')} vs the goal)"))
     if sizes.real_max_files is not None and "real" in envs:
         notes.append(f"real: trained on the first {sizes.real_max_files} files of the standard train split "
                      f"at {sizes.real_resample_hz:g} Hz ({sizes.name} sizes), tested on {data.REAL_TEST_SPLIT}")

@@ -85,7 +85,8 @@ def fig9_summary(results: Results, sizes: Sizes) -> dict[str, Any]:
         at = get.get((max(small), m, "ours")) if small else None
         met = None if full is None or at is None else at >= full - 0.01
         goals.append(goal(f"{m} within 0.01 of its 100 % R2 at <= 30 % of the data", met,
-                          f"{fmt(at)} at {max(small) * 100:.0f} % vs {fmt(full)} at 100 %" if small else "no fraction <= 30 %"))
+                          f"{fmt(at)} at {max(small) * 100:.0f} % vs {fmt(full)} at 100 %" if small
+                          else "no fraction <= 30 %"))
     notes = [f"{len(sizes.fractions)} fractions x {sizes.fig9_repeats} repeats (paper: 10 x 10)"]
     for v in VARIANTS:
         stable = []
