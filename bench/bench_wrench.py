@@ -25,7 +25,7 @@ from delan_ros.data.datasets import load_dataset
 from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, load_estimator_params, make_model
 from delan_ros.robot import load_robot
 from delan_ros.sim.simulate import SimConfig, simulate
-from delan_ros.training.checkpoint import save_model
+from delan_ros.models.modelfile import save_model
 from delan_ros.training.config import TrainConfig
 from delan_ros.training.trainer import train_model
 

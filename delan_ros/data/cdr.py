@@ -261,11 +261,6 @@ def encode_bool(value: bool) -> bytes:
     return BOOL_BYTES[1 if value else 0]
 
 
-def encode_bools(values: np.ndarray) -> list[bytes]:
-    """N std_msgs/Bool."""
-    return [BOOL_BYTES[v] for v in np.asarray(values).astype(bool).astype(np.intp).tolist()]
-
-
 def encode_bools_array(values: np.ndarray) -> np.ndarray:
     """N std_msgs/Bool as an (N, 5) uint8 array."""
     flags = np.asarray(values).reshape(-1).astype(bool)

@@ -9,7 +9,6 @@ points), which is also how the RTDE fixture plays it (:meth:`StreamSource.from_t
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 from typing import Sequence
 
@@ -49,43 +48,6 @@ def write_urscript(path: Path, q: np.ndarray, rate_hz: float, *, title: str) -> 
     text = "\n".join(lines)
     path.write_text(text, encoding="utf-8")
     return len(text.encode())
-
-
-_SERVOJ = re.compile(r"^\s*s\(\[([^\]]*)\]\)\s*$")
-_CALL = re.compile(r"^\s*(def \w+\(.*\):|end|[a-z_]+\(.*\)|#.*)\s*$")
-
-
-def parse_urscript(text: str) -> tuple[np.ndarray, float, np.ndarray]:
-    """(start pose of the movej, servoj t [s], servoj targets (N, 6)) of a :func:`write_urscript`
-    program; ValueError on a line that is not a known call, unbalanced def/end or a bad target."""
-    depth, targets, start, t = 0, [], None, None
-    for number, line in enumerate(text.splitlines(), 1):
-        if not line.strip():
-            continue
-        if not _CALL.match(line):
-            raise ValueError(f"URScript line {number}: not a call, def, end or comment: {line!r}")
-        stripped = line.strip()
-        if stripped.startswith("def "):
-            depth += 1
-        elif stripped == "end":
-            depth -= 1
-            if depth < 0:
-                raise ValueError(f"URScript line {number}: 'end' without 'def'")
-        m = _SERVOJ.match(line)
-        if m:
-            values = [float(x) for x in m.group(1).split(",")]
-            if len(values) != 6:
-                raise ValueError(f"URScript line {number}: servoj target of {len(values)} joints")
-            targets.append(values)
-        elif stripped.startswith("movej(["):
-            start = np.array([float(x) for x in stripped[7:stripped.index("]")].split(",")])
-        elif stripped.startswith("servoj("):
-            t = float(re.search(r"t=([0-9.eE+-]+)", stripped).group(1))  # type: ignore[union-attr]
-    if depth != 0:
-        raise ValueError("URScript: unbalanced def / end")
-    if start is None or t is None or not targets:
-        raise ValueError("URScript: no movej start, servoj definition or targets")
-    return start, t, np.array(targets)
 
 
 # -- trajectory_msgs/JointTrajectory -------------------------------------------------------------

@@ -16,7 +16,7 @@ import pinocchio as pin
 from scipy.linalg import qr
 
 from delan_ros.robot.model import RobotModel
-from delan_ros.sim.effects import smooth_sign
+from delan_ros.sim.catalogue.base import smooth_sign
 
 RIGID_PER_LINK = 10
 FRICTION_TERMS = ("viscous", "coulomb")
@@ -34,12 +34,6 @@ def regressor_rows(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.nda
     viscous = qd[:, :, None] * eye  # (N, dof, dof): diag(qd)
     coulomb = smooth_sign(qd)[:, :, None] * eye
     return np.concatenate([rigid, viscous, coulomb], axis=2).reshape(n * dof, -1)
-
-
-def nominal_parameters(robot: RobotModel) -> np.ndarray:
-    """The nominal rigid-body parameter vector (10 dof) of Pinocchio's regressor (friction not included)."""
-    return np.concatenate([robot.model.inertias[j].toDynamicParameters()
-                           for j in range(1, robot.dof + 1)])
 
 
 def base_columns(robot: RobotModel, ranges: np.ndarray, *, samples: int = 400, seed: int = 0,

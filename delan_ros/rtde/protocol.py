@@ -125,12 +125,6 @@ def split_names(payload: bytes) -> list[str]:
     return [n.strip() for n in payload.decode("ascii", "replace").split(",") if n.strip()]
 
 
-def text_message(message: str, source: str = "delan_rtde", level: int = 3) -> bytes:
-    """Payload of a protocol-v2 text message (levels: 0 exception, 1 error, 2 warning, 3 info)."""
-    msg, src = message.encode()[:255], source.encode()[:255]
-    return bytes([len(msg)]) + msg + bytes([len(src)]) + src + bytes([level])
-
-
 def parse_text_message(payload: bytes) -> tuple[str, str, int]:
     """(message, source, level) of a protocol-v2 text message."""
     n = payload[0]

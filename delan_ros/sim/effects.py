@@ -33,19 +33,9 @@ import numpy as np
 
 from delan_ros.robot.model import RobotModel
 from delan_ros.sim.catalogue import COMPONENTS, TermInputs, component
-from delan_ros.sim.catalogue.asymmetric_coulomb import asymmetric_coulomb  # noqa: F401 (API)
-from delan_ros.sim.catalogue.base import (SIGN_SMOOTHING, EffectParams, ParamSpec,  # noqa: F401
-                                          smooth_sign)
-from delan_ros.sim.catalogue.coulomb_friction import coulomb_friction  # noqa: F401
-from delan_ros.sim.catalogue.current_offset import current_offset  # noqa: F401
+from delan_ros.sim.catalogue.base import EffectParams, ParamSpec, smooth_sign  # noqa: F401 (smooth_sign: API)
 from delan_ros.sim.catalogue.drive_gain_error import drive_current
-from delan_ros.sim.catalogue.external_wrench import external_wrench  # noqa: F401
-from delan_ros.sim.catalogue.gravity_tilt import (rotation_about, tilt_torque,  # noqa: F401
-                                                  tilted_gravity)
-from delan_ros.sim.catalogue.rotor_inertia import rotor_inertia  # noqa: F401
-from delan_ros.sim.catalogue.stribeck import stribeck  # noqa: F401
-from delan_ros.sim.catalogue.time_delay import stamps_seconds, time_delay  # noqa: F401
-from delan_ros.sim.catalogue.viscous_friction import viscous_friction  # noqa: F401
+from delan_ros.sim.catalogue.time_delay import stamps_seconds  # noqa: F401 (API of diagnose)
 
 LOG = logging.getLogger(__name__)
 
@@ -148,21 +138,6 @@ def rigid_body_torque(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.
     """tau_rb (N, 6) [N m]: RNEA of the model with the model effects of ``effects``."""
     norm = validate_effects({k: v for k, v in (effects or {}).items() if acts_on(k) == "model"})
     return modified_model(robot, norm).rnea_batch(q, qd, qdd)
-
-
-def payload_torque(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                   mass: float, com: np.ndarray = (0.0, 0.0, 0.0),
-                   inertia: np.ndarray = (0.0,) * 6) -> np.ndarray:
-    """Extra rigid-body torque (N, 6) [N m] of a payload on the flange (RNEA with - without)."""
-    effects = {"payload": {"mass": mass, "com": com, "inertia": inertia}}
-    return rigid_body_torque(robot, q, qd, qdd, effects) - robot.rnea_batch(q, qd, qdd)
-
-
-def gravity_tilt_torque(robot: RobotModel, q: np.ndarray, angle_rad: float,
-                        axis: np.ndarray) -> np.ndarray:
-    """Change of the gravity torque (N, 6) [N m] when gravity is rotated by angle_rad about axis."""
-    validate_effects({"gravity_tilt": {"angle_rad": angle_rad, "axis": axis}})
-    return tilt_torque(robot, np.atleast_2d(q), angle_rad, axis)
 
 
 def torque_terms(effects: Mapping[str, EffectParams], x: TermInputs, *,

@@ -20,22 +20,6 @@ SENSOR_RATES_HZ: dict[str, float] = {"e-series": 500.0, "cb3": 125.0}
 PRESETS: tuple[str, ...] = ("ideal", "realistic")
 
 
-def paper_friction(qd: np.ndarray, tau: np.ndarray, gear_ratio: np.ndarray, k_v: np.ndarray,
-                   t_dir: np.ndarray, t_rev: np.ndarray, eps: float = PAPER_EPS) -> np.ndarray:
-    """Joint friction torque of paper Eq. 8-9 [N m].
-
-    Args:
-        qd: (N, 6) joint velocities [rad/s].
-        tau: (N, 6) joint torque deciding the power flow (Eq. 9) [N m].
-        gear_ratio: (6,) r; k_v: (6,) motor-side viscous coefficient [N m s/rad].
-        t_dir, t_rev: (6,) motor-side Coulomb levels [N m] (motor drives load / reversed flow).
-        eps: smoothing of tanh on the motor velocity [rad/s].
-    """
-    qd = np.asarray(qd, dtype=float)
-    level = np.where(qd * np.asarray(tau) >= 0, t_dir, t_rev)
-    return gear_ratio * (gear_ratio * k_v * qd + np.tanh(gear_ratio * qd / eps) * level)
-
-
 def paper_friction_effects(gear_ratio: np.ndarray, k_v: np.ndarray, t_dir: np.ndarray,
                            t_rev: np.ndarray) -> dict[str, dict[str, list[float]]]:
     """Catalogue effects (viscous_friction, asymmetric_coulomb) equal to Eq. 8 on the joint side."""

@@ -95,7 +95,7 @@ def test_bool_and_int32_equal_rosbags() -> None:
     types = store.types
     for value in (False, True):
         ref = bytes(store.serialize_cdr(types[cdr.BOOL](data=value), cdr.BOOL))
-        assert cdr.encode_bool(value) == ref and cdr.encode_bools(np.array([value])) == [ref]
+        assert cdr.encode_bool(value) == ref
     for value in (0, 1, -1, 7, 2**31 - 1, -2**31, 123456):
         assert cdr.encode_int32(value) == bytes(store.serialize_cdr(types[cdr.INT32](data=value),
                                                                     cdr.INT32))

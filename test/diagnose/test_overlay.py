@@ -9,9 +9,17 @@ from delan_ros.diagnose import diagnose
 from delan_ros.diagnose.fit import merge_effects
 from delan_ros.sim.overlay import load_overlay, write_overlay
 from delan_ros.robot import load_robot
-from delan_ros.sim.effects import apply_effects, payload_torque
+from delan_ros.sim.effects import apply_effects, rigid_body_torque
 
 from .simdata import multisine, simulate
+
+
+def payload_torque(robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                   mass: float, com: np.ndarray = (0.0, 0.0, 0.0),
+                   inertia: np.ndarray = (0.0,) * 6) -> np.ndarray:
+    """Extra rigid-body torque (N, 6) [N m] of a payload on the flange (RNEA with - without)."""
+    effects = {"payload": {"mass": mass, "com": com, "inertia": inertia}}
+    return rigid_body_torque(robot, q, qd, qdd, effects) - robot.rnea_batch(q, qd, qdd)
 
 FRICTION = {"viscous_friction": {"b": [9.0, 8.0, 5.0, 2.0, 1.5, 1.5]},
             "coulomb_friction": {"c": [6.0, 7.0, 4.0, 2.0, 1.8, 1.6]}}

@@ -5,7 +5,9 @@ and JointTrajectory files parsed back, and the command line's refusals."""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -14,11 +16,53 @@ import pytest
 from delan_ros.cli import main
 from delan_ros.excite import outputs as O
 from delan_ros.excite.design import ExciteConfig, check_path, design, limits_for, report_condition
-from delan_ros.excite.regressor import base_columns, condition_number, nominal_parameters, regressor_rows
+from delan_ros.excite.regressor import base_columns, condition_number, regressor_rows
 from delan_ros.robot.model import load_robot
 from delan_ros.sim.effects import apply_effects
 
 ROBOT = load_robot("ur10e")
+
+
+def nominal_parameters(robot: Any) -> np.ndarray:
+    """The nominal rigid-body parameter vector (10 dof) of Pinocchio's regressor (friction not included)."""
+    return np.concatenate([robot.model.inertias[j].toDynamicParameters()
+                           for j in range(1, robot.dof + 1)])
+
+_SERVOJ = re.compile(r"^\s*s\(\[([^\]]*)\]\)\s*$")
+_CALL = re.compile(r"^\s*(def \w+\(.*\):|end|[a-z_]+\(.*\)|#.*)\s*$")
+
+
+def parse_urscript(text: str) -> tuple[np.ndarray, float, np.ndarray]:
+    """(start pose of the movej, servoj t [s], servoj targets (N, 6)) of a :func:`write_urscript`
+    program; ValueError on a line that is not a known call, unbalanced def/end or a bad target."""
+    depth, targets, start, t = 0, [], None, None
+    for number, line in enumerate(text.splitlines(), 1):
+        if not line.strip():
+            continue
+        if not _CALL.match(line):
+            raise ValueError(f"URScript line {number}: not a call, def, end or comment: {line!r}")
+        stripped = line.strip()
+        if stripped.startswith("def "):
+            depth += 1
+        elif stripped == "end":
+            depth -= 1
+            if depth < 0:
+                raise ValueError(f"URScript line {number}: 'end' without 'def'")
+        m = _SERVOJ.match(line)
+        if m:
+            values = [float(x) for x in m.group(1).split(",")]
+            if len(values) != 6:
+                raise ValueError(f"URScript line {number}: servoj target of {len(values)} joints")
+            targets.append(values)
+        elif stripped.startswith("movej(["):
+            start = np.array([float(x) for x in stripped[7:stripped.index("]")].split(",")])
+        elif stripped.startswith("servoj("):
+            t = float(re.search(r"t=([0-9.eE+-]+)", stripped).group(1))  # type: ignore[union-attr]
+    if depth != 0:
+        raise ValueError("URScript: unbalanced def / end")
+    if start is None or t is None or not targets:
+        raise ValueError("URScript: no movej start, servoj definition or targets")
+    return start, t, np.array(targets)
 
 
 def dh_tool0(q: np.ndarray) -> np.ndarray:
@@ -113,7 +157,7 @@ def test_files_parse_back_inside_the_limits_and_keepout(tmp_path: Path) -> None:
     np.testing.assert_allclose(ranges[2], [1.0, 2.2])
     vel = np.array(summary["limits"]["velocity_rad_s"])
     acc = np.array(summary["limits"]["acceleration_rad_s2"])
-    start, dt, targets = O.parse_urscript((out / O.SCRIPT_FILE).read_text())
+    start, dt, targets = parse_urscript((out / O.SCRIPT_FILE).read_text())
     assert dt == pytest.approx(0.002) and len(targets) == 40 * 500 + 1
     np.testing.assert_allclose(start, summary["start_pose_rad"], atol=1e-6)
     np.testing.assert_allclose(targets[0], start, atol=1e-6)
@@ -154,13 +198,13 @@ def test_check_path_catches_a_violation(dsg) -> None:
 def test_parse_urscript_refuses_broken_programs(tmp_path: Path) -> None:
     good = "def p():\n  movej([0,0,0,0,0,0], a=1, v=1)\n  def s(q):\n    servoj(q, t=0.002)\n  end\n" \
            "  s([0,0,0,0,0,0])\nend\n"
-    assert len(O.parse_urscript(good)[2]) == 1
+    assert len(parse_urscript(good)[2]) == 1
     with pytest.raises(ValueError, match="unbalanced"):
-        O.parse_urscript(good.replace("  end\n", "", 1))
+        parse_urscript(good.replace("  end\n", "", 1))
     with pytest.raises(ValueError, match="servoj target of 5"):
-        O.parse_urscript(good.replace("s([0,0,0,0,0,0])", "s([0,0,0,0,0])"))
+        parse_urscript(good.replace("s([0,0,0,0,0,0])", "s([0,0,0,0,0])"))
     with pytest.raises(ValueError, match="not a call"):
-        O.parse_urscript(good + "x = = 1\n")
+        parse_urscript(good + "x = = 1\n")
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -15,7 +15,7 @@ from nominal_data import nominal_dataset  # noqa: E402
 
 import delan_ros.models.terms as terms  # noqa: E402
 from delan_ros.robot import load_robot  # noqa: E402
-from delan_ros.training.checkpoint import load_checkpoint_model, save_model  # noqa: E402
+from delan_ros.models.modelfile import load_checkpoint_model, save_model  # noqa: E402
 from delan_ros.training.config import TrainConfig  # noqa: E402
 from delan_ros.training.trainer import train_model  # noqa: E402
 

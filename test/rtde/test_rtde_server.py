@@ -14,6 +14,12 @@ rtde_receive = pytest.importorskip("rtde_receive")
 from delan_ros.rtde import protocol as P  # noqa: E402
 from delan_ros.rtde.fixture import ServerProcess, free_loopback_host  # noqa: E402
 from delan_ros.rtde.probe import probe  # noqa: E402
+
+
+def text_message(message: str, source: str = "delan_rtde", level: int = 3) -> bytes:
+    """Payload of a protocol-v2 text message (levels: 0 exception, 1 error, 2 warning, 3 info)."""
+    msg, src = message.encode()[:255], source.encode()[:255]
+    return bytes([len(msg)]) + msg + bytes([len(src)]) + src + bytes([level])
 from delan_ros.rtde.server import CB3_VERSION  # noqa: E402
 
 from rtde_testutil import START_TIME, row_index  # noqa: E402
@@ -113,7 +119,7 @@ def test_protocol_packages_on_the_wire(server) -> None:
         assert kind == ord("O") and body[1:] == b"DOUBLE,VECTOR6INT32,UINT64,UINT32"
         recipe = P.Recipe(body[0], ("timestamp", "joint_mode", "actual_digital_input_bits",
                                     "runtime_state"), ("DOUBLE", "VECTOR6INT32", "UINT64", "UINT32"))
-        sock.sendall(P.pack(P.TEXT_MESSAGE, P.text_message("hello", "test", 3)))
+        sock.sendall(P.pack(P.TEXT_MESSAGE, text_message("hello", "test", 3)))
         assert _exchange(sock, P.START) == (ord("S"), b"\x01")
         kind, body = P.recv_package(sock)
         assert kind == ord("U") and len(body) == recipe.dtype.itemsize and body[0] == recipe.recipe_id

@@ -10,6 +10,7 @@ import numpy as np
 
 from delan_ros.robot.model import load_robot
 from delan_ros.sim import effects as fx
+from delan_ros.sim.catalogue.gravity_tilt import tilted_gravity
 from delan_ros.sim.closed_loop import run_closed_loop
 from delan_ros.sim.trajectories import Fourier
 
@@ -29,7 +30,7 @@ def test_modified_model_leaves_the_robot_alone() -> None:
     assert changed is not robot and changed.model is not robot.model
     assert all(np.array_equal(a, b) for a, b in zip(_state(robot), before))
     expected = robot.with_payload(2.0, [0.0, 0.0, 0.1]).with_gravity(
-        fx.tilted_gravity(robot.gravity_vector, 0.05, np.array([1.0, 0.0, 0.0])))
+        tilted_gravity(robot.gravity_vector, 0.05, np.array([1.0, 0.0, 0.0])))
     q = np.random.default_rng(0).normal(size=(5, 6))
     np.testing.assert_allclose(changed.gravity_batch(q), expected.gravity_batch(q), atol=1e-12)
     assert np.abs(changed.gravity_batch(q) - robot.gravity_batch(q)).max() > 1.0

@@ -8,7 +8,23 @@ import pytest
 from delan_ros.data.recording import Recording
 from delan_ros.robot import load_robot
 from delan_ros.sim.effects import apply_effects
-from delan_ros.sim.motor import NoiseModel, downsample, paper_friction, paper_friction_effects, preset
+from delan_ros.sim.motor import PAPER_EPS, NoiseModel, downsample, paper_friction_effects, preset
+
+
+def paper_friction(qd: np.ndarray, tau: np.ndarray, gear_ratio: np.ndarray, k_v: np.ndarray,
+                   t_dir: np.ndarray, t_rev: np.ndarray, eps: float = PAPER_EPS) -> np.ndarray:
+    """Joint friction torque of paper Eq. 8-9 [N m].
+
+    Args:
+        qd: (N, 6) joint velocities [rad/s].
+        tau: (N, 6) joint torque deciding the power flow (Eq. 9) [N m].
+        gear_ratio: (6,) r; k_v: (6,) motor-side viscous coefficient [N m s/rad].
+        t_dir, t_rev: (6,) motor-side Coulomb levels [N m] (motor drives load / reversed flow).
+        eps: smoothing of tanh on the motor velocity [rad/s].
+    """
+    qd = np.asarray(qd, dtype=float)
+    level = np.where(qd * np.asarray(tau) >= 0, t_dir, t_rev)
+    return gear_ratio * (gear_ratio * k_v * qd + np.tanh(gear_ratio * qd / eps) * level)
 
 
 def test_paper_friction_eq8_eq9():
