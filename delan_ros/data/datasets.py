@@ -187,7 +187,8 @@ def dataset_from_recordings(recs: Sequence[Recording], *, robot: str | Path | No
                 rot = quaternion_to_matrix(sig["tcp_pose"][:, 3:])
                 pos = sig["tcp_pose"][:, :3]
             else:
-                assert model is not None
+                if model is None:  # loaded above whenever kinematics are computed from the model
+                    raise RuntimeError("model kinematics without a robot model")
                 pos, rot = model.pose_batch(sig["q"])
                 jac = model.jacobian_batch(sig["q"])
                 sig["tcp_twist"] = np.einsum("nij,nj->ni", jac, sig["qd"])

@@ -345,7 +345,8 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
         if abs(last - loss) <= 1e-5 * max(loss, 1e-12):
             break
         last = loss
-    assert result is not None
+    if result is None:  # n_outer >= 1: the loop ran
+        raise RuntimeError("fit_model ran no iteration")
     return result
 
 

@@ -306,7 +306,8 @@ class Selector:
             return False
         sc = self.scorer
         accepted, full = self._state(order)
-        assert full is not None
+        if full is None:  # order is not empty
+            raise RuntimeError("no fit of the accepted findings")
         full_sse = sc.sse(full.pred)
         best: tuple[float, str, Candidate, dict[str, Candidate]] | None = None
         for name in [entry.effect for entry in order]:

@@ -64,7 +64,7 @@ class OverlayModel:
     def predict(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                 wrench: np.ndarray | None = None) -> Prediction:
         """Currents and torque split for (6,) or (N, 6) inputs (wrench: env on flange, tool0)."""
-        from delan_ros.sim.effects import apply_effects
+        from delan_ros.sim.effects import motor_response
 
         q, qd, qdd, wrench = as_batch(q, qd, qdd, wrench)
         rm = self.robot_model
@@ -73,7 +73,7 @@ class OverlayModel:
         H = nom["H"] + np.diag(self._rotor)[None]
         c, g = nom["c"], nom["g"]
         tau_inertial = np.einsum("nij,nj->ni", H, qdd)
-        _, tau_torque = apply_effects(rm, q, qd, qdd, self._torque_effects, return_torque=True)
+        tau_torque = motor_response(rm, q, qd, qdd, self._torque_effects).tau
         tau_rb = np.einsum("nij,nj->ni", nom["H"], qdd) + c + g
         friction = tau_torque - tau_rb + self._offset_torque
         tau_external = np.zeros((n, 6)) if wrench is None else -rm.wrench_torque_batch(q, wrench)

@@ -20,7 +20,8 @@ from delan_ros.reproduce.sizes import SIZES, Sizes
 
 EXPERIMENTS: dict[str, Experiment] = {e.key: e for e in (TABLE2, FIG5, FIG6, FIG7, FIG8, TABLE4, FIG9,
                                                          TABLE5, INFERENCE)}
-assert tuple(EXPERIMENTS) == RESULT_KEYS
+if tuple(EXPERIMENTS) != RESULT_KEYS:  # the report's sections follow the experiments one to one
+    raise RuntimeError(f"experiments {tuple(EXPERIMENTS)} differ from the report's sections {RESULT_KEYS}")
 
 
 def select(only: str | Sequence[str] | None) -> list[str]:

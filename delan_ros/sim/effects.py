@@ -27,6 +27,7 @@ The model changes of step 1 make a new model; the caller's robot model is never 
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
@@ -160,11 +161,27 @@ def _rows(x: np.ndarray | None, name: str, n: int | None = None) -> np.ndarray:
     return arr
 
 
+@dataclass(frozen=True)
+class MotorResponse:
+    """What the motors do under the effects: currents (N, 6) [A] and the motor torque (N, 6) [N m]
+    before the current step (the shape of ``q``: (6,) for one sample)."""
+
+    current: np.ndarray
+    tau: np.ndarray
+
+
 def apply_effects(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                   effects: Mapping[str, Mapping[str, Any] | None], *, wrench: np.ndarray | None = None,
-                  stamps: np.ndarray | None = None, return_torque: bool = False
-                  ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
-    """Motor currents [A] of joint states under the active effects, in the order of the module doc.
+                  stamps: np.ndarray | None = None) -> np.ndarray:
+    """Motor currents [A] of joint states under the active effects (:func:`motor_response`)."""
+    return motor_response(robot, q, qd, qdd, effects, wrench=wrench, stamps=stamps).current
+
+
+def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                   effects: Mapping[str, Mapping[str, Any] | None], *, wrench: np.ndarray | None = None,
+                   stamps: np.ndarray | None = None) -> MotorResponse:
+    """Motor currents [A] and torques of joint states under the active effects, in the order of the
+    module doc.
 
     Args:
         robot: nominal model (left unchanged on return).
@@ -173,9 +190,6 @@ def apply_effects(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndar
         wrench: (N, 6) environment wrench on the flange, tool0 [N, N m]; required by and used only
             with ``external_wrench``.
         stamps: (N,) int64 stamps [ns]; required by ``time_delay``.
-        return_torque: also return the motor torque (N, 6) [N m] before the current step.
-    Returns:
-        current (N, 6) [A] (shape of ``q``), or (current, tau_motor) with ``return_torque``.
     """
     single = np.ndim(q) == 1
     q = _rows(q, "q")
@@ -208,4 +222,4 @@ def apply_effects(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndar
             current = comp.delay(current, stamps, params)
     if single:
         current, tau = current[0], tau[0]
-    return (current, tau) if return_torque else current
+    return MotorResponse(current, tau)

@@ -21,7 +21,7 @@ from scipy.spatial.transform import Rotation
 
 from delan_ros.data.recording import Recording
 from delan_ros.robot.model import RobotModel, load_robot
-from delan_ros.sim.effects import apply_effects, effects_to_jsonable, validate_effects
+from delan_ros.sim.effects import effects_to_jsonable, motor_response, validate_effects
 from delan_ros.sim.forces import SCENARIOS, make_scenario, wrench_tool0
 from delan_ros.sim.motor import NoiseModel, downsample, preset
 from delan_ros.sim.trajectories import Fourier, PointToPoint, random_trajectory, sample_times
@@ -97,14 +97,14 @@ def arm_recording(robot: RobotModel, t: np.ndarray, q: np.ndarray, qd: np.ndarra
                   meta: dict[str, Any] | None = None) -> Recording:
     """The recording of a simulated arm moving along (q, qd, qdd) at times t [s] (from START_NS).
 
-    Currents from :func:`apply_effects` (``effects`` validated), TCP pose and twist of tool0, the
+    Currents from :func:`motor_response` (``effects`` validated), TCP pose and twist of tool0, the
     wrench of ``force_base`` (N, 3) [N] on the flange if given, then sensor noise drawn from ``rng``.
     """
     stamps = START_NS + np.round(t * 1e9).astype(np.int64)
     pos, rot = robot.pose_batch(q)
     wrench = wrench_tool0(force_base, rot) if force_base is not None else None
-    current, tau = apply_effects(robot, q, qd, qdd, effects, wrench=wrench, stamps=stamps,
-                                 return_torque=True)
+    response = motor_response(robot, q, qd, qdd, effects, wrench=wrench, stamps=stamps)
+    current, tau = response.current, response.tau
     twist = np.einsum("nij,nj->ni", robot.jacobian_batch(q), qd)
     quat = Rotation.from_matrix(rot).as_quat()  # [x, y, z, w]
     quat *= np.where(quat[:, 3:] < 0, -1.0, 1.0)  # canonical w >= 0

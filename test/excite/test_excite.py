@@ -18,7 +18,7 @@ from delan_ros.excite import outputs as O
 from delan_ros.excite.design import ExciteConfig, check_path, design, limits_for, report_condition
 from delan_ros.excite.regressor import base_columns, condition_number, regressor_rows
 from delan_ros.robot.model import load_robot
-from delan_ros.sim.effects import apply_effects
+from delan_ros.sim.effects import motor_response
 
 ROBOT = load_robot("ur10e")
 
@@ -85,7 +85,7 @@ def test_regressor_reproduces_the_simulator_torque() -> None:
     q, qd, qdd = rng.uniform(-2, 2, (3, 20, 6))
     b, c = rng.uniform(0.1, 2, 6), rng.uniform(0.5, 5, 6)
     effects = {"viscous_friction": {"b": b}, "coulomb_friction": {"c": c}}
-    _, tau = apply_effects(ROBOT, q, qd, qdd, effects, return_torque=True)
+    tau = motor_response(ROBOT, q, qd, qdd, effects).tau
     theta = np.concatenate([nominal_parameters(ROBOT), b, c])
     np.testing.assert_allclose(regressor_rows(ROBOT, q, qd, qdd) @ theta, tau.reshape(-1), atol=1e-9)
 
