@@ -17,8 +17,8 @@ class DiagnoseData:
     """Measured samples of one robot, possibly from several recordings (joints in CONTRACT order).
 
     Attributes:
-        q, qd, qdd: (N, 6) joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
-        current: (N, 6) measured motor currents [A].
+        q, qd, qdd: (N, dof) joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
+        current: (N, dof) measured motor currents [A].
         wrench: (N, 6) environment wrench on the flange (tool0) [N, N m], or None when not recorded.
         stamps: (N,) int64 [ns], strictly increasing inside each trajectory.
         trajectory: (N,) int index of the source recording of each sample.
@@ -37,11 +37,12 @@ class DiagnoseData:
     rate_hz: float = float("nan")
 
     def __post_init__(self) -> None:
-        n = self.q.shape[0]
+        n, dof = np.shape(self.q)[0], np.shape(self.q)[-1]  # the robot's joints: the columns of q
         for name in ("q", "qd", "qdd", "current") + (("wrench",) if self.wrench is not None else ()):
             value = np.asarray(getattr(self, name), dtype=float)
-            if value.shape != (n, 6):
-                raise ValueError(f"{name} has shape {value.shape}, expected ({n}, 6)")
+            width = 6 if name == "wrench" else dof  # a wrench has 6 components whatever the arm
+            if value.shape != (n, width):
+                raise ValueError(f"{name} has shape {value.shape}, expected ({n}, {width})")
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"{name} contains NaN or inf")
             setattr(self, name, value)
