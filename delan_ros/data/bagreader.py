@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import struct
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Generator, Iterator, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -213,7 +213,7 @@ def _stream(reader: Any, path: Path, wanted: dict[str, tuple[str, Any]],
 
 
 def iter_messages(path: str | Path, topics: Sequence[str] | None = None
-                  ) -> Iterator[tuple[str, int, Any]]:
+                  ) -> Generator[tuple[str, int, Any], None, None]:
     """Yield (topic, stamp [ns], message) in bag order; stamp = header.stamp, else the bag time.
 
     Args:

@@ -26,7 +26,7 @@ class UnknownFrameError(ValueError):
     """A wrench in a frame this module cannot bring into tool0."""
 
 
-def wrench_tcp_to_tool0(wrench: np.ndarray, tcp_offset: Sequence[float]) -> np.ndarray:
+def wrench_tcp_to_tool0(wrench: np.ndarray, tcp_offset: Sequence[float] | np.ndarray) -> np.ndarray:
     """Wrench(es) (6,) or (N, 6) in the TCP frame (moment about the TCP) -> tool0 (moment about it)."""
     off = np.asarray(tcp_offset, dtype=float).reshape(6)
     rot = frames.rotvec_to_matrix(off[3:])
@@ -55,13 +55,13 @@ def frames_from_params(params: Mapping[str, Any]) -> "WrenchFrames":
 class WrenchFrames:
     """Wrenches by ``header.frame_id`` -> tool0 (``tf_prefix`` stripped from the frame name)."""
 
-    def __init__(self, tcp_offset: Sequence[float] | None = None, tf_prefix: str = "") -> None:
+    def __init__(self, tcp_offset: Sequence[float] | np.ndarray | None = None, tf_prefix: str = "") -> None:
         self.tf_prefix = tf_prefix
         self.tcp_offset: np.ndarray | None = None
         if tcp_offset is not None:
             self.set_tcp_offset(tcp_offset)
 
-    def set_tcp_offset(self, tcp_offset: Sequence[float]) -> None:
+    def set_tcp_offset(self, tcp_offset: Sequence[float] | np.ndarray) -> None:
         """TCP pose in tool0 [x, y, z, rx, ry, rz] (metres, rotation vector)."""
         off = np.asarray(tcp_offset, dtype=float).reshape(-1)
         if off.shape != (6,) or not np.all(np.isfinite(off)):

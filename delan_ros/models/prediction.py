@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -55,8 +55,8 @@ class DynamicsModel(Protocol):
         ...
 
 
-def as_batch(*arrays: np.ndarray | None, dof: int = 6) -> list[np.ndarray | None]:
-    """Coerce (dof,) or (N, dof) inputs to float64 (N, dof); None stays None.
+def as_batch(*arrays: np.ndarray | None, dof: int = 6) -> list[Any]:
+    """Coerce (dof,) or (N, dof) inputs to float64 (N, dof) arrays; None stays None.
 
     Raises:
         ValueError: wrong shape, different lengths, NaN or inf.
@@ -78,9 +78,9 @@ def as_batch(*arrays: np.ndarray | None, dof: int = 6) -> list[np.ndarray | None
             raise ValueError(f"inputs have different lengths: {n} and {x.shape[0]}")
         out.append(x)
     total = 0.0  # one finite check for all inputs (NaN and inf propagate through the sums)
-    for x in out:
-        if x is not None:
-            total += float(np.add.reduce(x, axis=None))
+    for given in out:
+        if given is not None:
+            total += float(np.add.reduce(given, axis=None))
     if not math.isfinite(total):
         raise ValueError("inputs contain NaN or inf")
     return out
