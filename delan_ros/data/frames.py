@@ -57,6 +57,13 @@ def quaternion_to_matrix(quat: np.ndarray) -> np.ndarray:
     return out[0] if single else out
 
 
+def quaternion_to_rotvec(quat: np.ndarray) -> np.ndarray:
+    """Rotation vectors (angle in [0, pi]) from quaternions [qx, qy, qz, qw]; (4,) or (N,4)."""
+    q, single = _rows(quat, 4, "quaternion")
+    out = Rotation.from_quat(q).as_rotvec()
+    return out[0] if single else out
+
+
 def rtde_pose_to_pose7(pose6: np.ndarray) -> np.ndarray:
     """RTDE pose [x, y, z, rx, ry, rz] (rotation vector) -> [x, y, z, qx, qy, qz, qw]."""
     p, single = _rows(pose6, 6, "pose")

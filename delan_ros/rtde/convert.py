@@ -14,7 +14,6 @@ TCP in tool0, as set by ``set_tcp``).
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from delan_ros.data import frames
 
@@ -49,9 +48,7 @@ def tool0_pose(tcp_pose: np.ndarray, tcp_offset: np.ndarray | None = None) -> np
     if _offset(tcp_offset) is None:
         return frames.rtde_pose_to_pose7(tcp_pose)
     pos, rot, _ = _tool0(tcp_pose, tcp_offset)
-    quat = Rotation.from_matrix(rot).as_quat()
-    quat *= np.where(quat[:, 3:] < 0, -1.0, 1.0)
-    return np.hstack([pos, quat])
+    return np.hstack([pos, frames.matrix_to_quaternion(rot)])
 
 
 def tool0_twist(tcp_speed: np.ndarray, tcp_pose: np.ndarray,
@@ -83,7 +80,7 @@ def tool0_wrench(tcp_force: np.ndarray, tcp_pose: np.ndarray,
 def rtde_tcp_pose(pose7: np.ndarray) -> np.ndarray:
     """RTDE ``actual_TCP_pose`` (N, 6) of tool0 poses (N, 7) (TCP = tool0)."""
     pose7 = np.atleast_2d(np.asarray(pose7, dtype=float))
-    return np.hstack([pose7[:, :3], Rotation.from_quat(pose7[:, 3:]).as_rotvec()])
+    return np.hstack([pose7[:, :3], frames.quaternion_to_rotvec(pose7[:, 3:])])
 
 
 def rtde_tcp_force(wrench_tool0: np.ndarray, pose7: np.ndarray) -> np.ndarray:

@@ -17,8 +17,8 @@ from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from delan_ros.data.frames import matrix_to_quaternion
 from delan_ros.data.recording import Recording
 from delan_ros.robot.model import RobotModel, load_robot
 from delan_ros.sim.effects import effects_to_jsonable, motor_response, validate_effects
@@ -106,8 +106,7 @@ def arm_recording(robot: RobotModel, t: np.ndarray, q: np.ndarray, qd: np.ndarra
     response = motor_response(robot, q, qd, qdd, effects, wrench=wrench, stamps=stamps)
     current, tau = response.current, response.tau
     twist = np.einsum("nij,nj->ni", robot.jacobian_batch(q), qd)
-    quat = Rotation.from_matrix(rot).as_quat()  # [x, y, z, w]
-    quat *= np.where(quat[:, 3:] < 0, -1.0, 1.0)  # canonical w >= 0
+    quat = matrix_to_quaternion(rot)  # [x, y, z, w], w >= 0
     extras = {"sim_qdd": qdd, "sim_torque": tau} if truth_extras else {}
     rec = Recording(stamps=stamps, q=q, qd=qd, current=current, wrench=wrench,
                     tcp_pose=np.concatenate([pos, quat], axis=1), tcp_twist=twist,

@@ -7,7 +7,8 @@ import pinocchio as pin
 import pytest
 
 from delan_ros.data.frames import (estimate_tcp_offset, matrix_to_quaternion, matrix_to_rotvec,
-                                   quaternion_to_matrix, rotvec_to_matrix, rotvec_to_quaternion,
+                                   quaternion_to_matrix, quaternion_to_rotvec, rotvec_to_matrix,
+                                   rotvec_to_quaternion,
                                    rtde_pose_to_pose7, wrench_base_to_tool0, wrench_tool0_to_base)
 from delan_ros.robot import load_robot
 
@@ -21,6 +22,7 @@ def test_rotvec_matches_pinocchio_exp() -> None:
         assert np.allclose(m, pin.exp3(v), atol=1e-12)
         assert np.allclose(quaternion_to_matrix(q), m, atol=1e-12)
         assert q[3] >= 0 and np.isclose(np.linalg.norm(q), 1.0)
+    np.testing.assert_allclose(rotvec_to_matrix(quaternion_to_rotvec(quats)), mats, atol=1e-12)
     assert rotvec_to_matrix(vecs[0]).shape == (3, 3)
     assert rtde_pose_to_pose7(np.r_[1, 2, 3, vecs[0]]).shape == (7,)
 
