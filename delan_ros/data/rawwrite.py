@@ -314,7 +314,7 @@ class WriterSink:
     def __init__(self, writer: Any) -> None:
         self.writer = writer
 
-    def write(self, conn: Any, log_ns: int, data: bytes) -> None:
+    def write(self, conn: Any, log_ns: int, data: bytes | memoryview) -> None:
         """One message."""
         check_log_times((log_ns,))
         self.writer.write(conn, log_ns, data)

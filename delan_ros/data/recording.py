@@ -83,7 +83,7 @@ class Recording:
 
     def slice(self, start: int, stop: int) -> "Recording":
         """Samples [start, stop) as a new recording."""
-        def cut(a: np.ndarray | None) -> np.ndarray | None:
+        def cut(a: Any) -> Any:  # an array, or None for a signal not recorded
             return None if a is None else a[start:stop].copy()
         return replace(self, stamps=self.stamps[start:stop].copy(), q=cut(self.q), qd=cut(self.qd),
                        current=cut(self.current), wrench=cut(self.wrench),

@@ -360,7 +360,8 @@ def design(robot: RobotModel, config: ExciteConfig, progress: bool = False) -> D
         return [("ramp" if not pieces else "ptp", join), ("fourier", block)]
 
     def ptp_chunk(moves: int = 3) -> Chunk:  # a group of Eq. 23 moves
-        chunk, q0 = [], here
+        chunk: Chunk = []
+        q0 = here
         for _ in range(moves):
             move = random_ptp_move(q0, limits, rng)
             chunk.append(("ptp", move))

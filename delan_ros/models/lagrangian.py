@@ -27,8 +27,8 @@ def cholesky_selectors(n: int) -> tuple[np.ndarray, np.ndarray]:
         sd[i, i * n + i] = 1.0
     rows, cols = np.tril_indices(n, -1)
     so = np.zeros((len(rows), n * n))
-    for k, (i, j) in enumerate(zip(rows, cols)):
-        so[k, i * n + j] = 1.0
+    for k, (r, c) in enumerate(zip(rows, cols)):
+        so[k, r * n + c] = 1.0
     return sd, so
 
 

@@ -20,6 +20,7 @@ test/models/test_fast_inference.py.
 from __future__ import annotations
 
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -65,7 +66,7 @@ class BatchNominal:
             raise ValueError("tool0 must hang on the last joint")
         self.Rf, self.pf = frame.placement.rotation.copy(), frame.placement.translation.copy()
         self._upper = np.triu(np.ones((self.n, self.n), dtype=bool))
-        self._signature = None
+        self._signature: tuple[float, ...] | None = None
         self._refresh()
 
     def _refresh(self) -> None:
@@ -86,7 +87,7 @@ class BatchNominal:
 
     _CONSTANTS = ("R0", "p0", "K", "K2", "axis", "Rf", "pf", "mass", "lever", "inertia", "gravity", "armature")
 
-    def _constants(self, dtype: np.dtype) -> SimpleNamespace:
+    def _constants(self, dtype: Any) -> SimpleNamespace:
         """The model constants cast to the dtype of the computation (float64 or float32)."""
         dtype = np.dtype(dtype)
         if dtype not in self._by_dtype:

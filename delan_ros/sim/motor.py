@@ -77,7 +77,7 @@ def downsample(rec: Recording, rate_hz: float) -> Recording:
         return rec
     idx = np.arange(0, len(rec), k)
 
-    def pick(a: np.ndarray | None) -> np.ndarray | None:
+    def pick(a: Any) -> Any:  # an array, or None for a signal not recorded
         return None if a is None else a[idx].copy()
     return replace(rec, stamps=rec.stamps[idx].copy(), q=pick(rec.q), qd=pick(rec.qd),
                    current=pick(rec.current), wrench=pick(rec.wrench), tcp_pose=pick(rec.tcp_pose),

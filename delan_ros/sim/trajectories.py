@@ -7,6 +7,7 @@ limits of params/<robot>.yaml, scaled by safety fractions.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -129,7 +130,7 @@ def random_fourier(params: RobotParams, duration: float, rng: np.random.Generato
 
 
 def random_trajectory(kind: str, params: RobotParams, duration: float, rng: np.random.Generator,
-                      **kwargs: float) -> Trajectory:
+                      **kwargs: Any) -> Trajectory:
     """A random trajectory of ``kind`` (``ptp`` or ``fourier``)."""
     if kind == "ptp":
         return random_ptp(params, duration, rng, **kwargs)
