@@ -15,7 +15,6 @@ both read the same state of :class:`EstimatorCore`. Its configuration (:class:`E
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping
@@ -25,6 +24,9 @@ import yaml
 
 from delan_ros.estimation.acceleration import CausalAcceleration
 from delan_ros.estimation.adjust import ModelAdjustment
+from delan_ros.estimation.health import CoreStatus
+from delan_ros.estimation.labels import LabelCheck
+from delan_ros.estimation.limits import RANGES, range_errors, six as _six
 from delan_ros.estimation.model_choice import collision_enabled, model_kind, no_model_warning
 from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver
 from delan_ros.estimation.sync import SyncedSample, SyncPolicy
@@ -37,15 +39,6 @@ logger = logging.getLogger(__name__)
 
 EFFORT_KINDS = ("current", "torque")
 Warn = Callable[[str], None]
-
-
-def _six(value: Any, name: str) -> tuple[float, ...]:
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.shape == (1,):
-        arr = np.repeat(arr, 6)
-    if arr.shape != (6,) or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be one or 6 finite numbers, got {value!r}")
-    return tuple(float(x) for x in arr)
 
 
 @dataclass(frozen=True)
@@ -77,40 +70,18 @@ class EstimatorConfig:
     sync: SyncPolicy = field(default_factory=SyncPolicy)
 
     def __post_init__(self) -> None:
-        """The one place the values are checked: a ValueError names every bad field."""
+        """The one place the values are checked (ranges: estimation/limits.py): a ValueError names
+        every bad field."""
         bad: list[str] = []
         if self.effort_is not in EFFORT_KINDS:
             bad.append(f"effort_is must be 'current' or 'torque', got {self.effort_is!r}")
-        for name, floor in (("observer_gain", 1e-12), ("threshold_static", 1e-12),
-                            ("threshold_velocity", 0.0), ("threshold_acceleration", 0.0)):
-            try:
-                values = _six(getattr(self, name), name)
-            except (TypeError, ValueError) as error:
-                bad.append(str(error))
-                continue
-            object.__setattr__(self, name, values)
-            if min(values) < floor:
-                bad.append(f"{name} must be >= {floor:g}, got {values}")
-        for name in ("gravity", "payload_com"):
-            try:
-                vec = tuple(float(x) for x in np.asarray(getattr(self, name), dtype=float).reshape(-1))
-            except (TypeError, ValueError):
-                vec = ()
-            if len(vec) != 3 or not np.all(np.isfinite(vec)):
-                bad.append(f"{name} needs 3 finite numbers, got {getattr(self, name)!r}")
-            else:
-                object.__setattr__(self, name, vec)
-        for name, ok, rule in (
-                ("release_ratio", lambda v: 0 < v <= 1, "in (0, 1]"),
-                ("release_s", lambda v: 0 <= v < math.inf, ">= 0 [s]"),
-                ("payload_mass", lambda v: 0 <= v < math.inf, "finite and >= 0 [kg]"),
-                ("max_gap_s", lambda v: 0 < v < math.inf, "> 0 [s]"),
-                ("rate_hz", lambda v: 0 <= v < math.inf, ">= 0 [Hz] (0: the robot's rate)"),
-                ("accel_cutoff_hz", lambda v: 0 < v < math.inf, "> 0 [Hz]"),
-                ("effort_check_samples", lambda v: v >= 0, ">= 0")):
+        for name in [n for n in RANGES if n in self.__dataclass_fields__]:
             value = getattr(self, name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not ok(value):
-                bad.append(f"{name} must be {rule}, got {value!r}")
+            reason = RANGES[name].error(name, value)
+            if reason:
+                bad.append(reason)
+            elif RANGES[name].size:
+                object.__setattr__(self, name, tuple(float(x) for x in RANGES[name].values(value)))
         if self.latency_samples not in (0, 1) or isinstance(self.latency_samples, bool):
             bad.append(f"latency_samples must be 0 or 1, got {self.latency_samples!r}")
         try:
@@ -131,9 +102,10 @@ class EstimatorConfig:
         """Build from a flat dict of ROS parameter values (unknown keys are ignored)."""
         names = set(cls.__dataclass_fields__) - {"sync"}
         kwargs: dict[str, Any] = {k: params[k] for k in names if k in params}
-        for k in ("gravity", "payload_com"):
-            if k in kwargs:
-                kwargs[k] = tuple(float(x) for x in kwargs[k])
+        sync_keys = ("sync_tolerance_s", "sync_max_wait_s", "stream_timeout_s", "reset_jump_s")
+        bad = range_errors({k: params[k] for k in sync_keys if k in params})
+        if bad:
+            raise ValueError("; ".join(bad))
         sync = {}
         for key, attr in (("sync_tolerance_s", "tolerance_ns"), ("sync_max_wait_s", "max_wait_ns"),
                           ("stream_timeout_s", "stream_timeout_ns"),
@@ -206,6 +178,16 @@ def make_model(model: str | Path | DynamicsModel | None,
     return model
 
 
+def _check_ranges(**values: Any) -> None:
+    bad = range_errors(values)
+    if bad:
+        raise ValueError("; ".join(bad))
+
+
+def _finite(*arrays: np.ndarray) -> bool:
+    return all(bool(np.isfinite(a).all()) for a in arrays)
+
+
 class EstimatorCore:
     """Stateful estimator: ``process`` one sample (online) or ``process_batch`` (replay), same math."""
 
@@ -246,6 +228,11 @@ class EstimatorCore:
         self.effort_warning: str | None = None
         self.samples = 0
         self.resets = 0
+        self.faults = 0  # non-finite states recovered from (status())
+        self._fault: str | None = None  # while a fault lasts: its reason
+        self._last_fault: str | None = None
+        self.refused = 0  # samples with non-finite inputs, not processed
+        self.labels = LabelCheck(self.joint_names, cfg.effort_check_samples)
         self._rate_steps: list[int] | None = [] if not cfg.rate_hz else None  # rate 0: measure it
         self._rotor = bool(getattr(model, "uses_rotor_acceleration", False))
         self._held: tuple | None = None  # latency_samples 1: the sample waiting for the next one
@@ -277,11 +264,15 @@ class EstimatorCore:
 
     # -- runtime changes ------------------------------------------------------------------------
     def set_payload(self, mass: float, com: np.ndarray | None = None) -> None:
-        """Payload on the flange (mass [kg], com [m] in tool0); takes effect on the next sample."""
+        """Payload on the flange (mass [kg], com [m] in tool0); takes effect on the next sample
+        (ValueError outside the ranges of estimation/limits.py)."""
+        _check_ranges(payload_mass=mass, **({} if com is None else {"payload_com": com}))
         self.adjust.set_payload(mass, com)
 
     def set_gravity(self, gravity: np.ndarray) -> None:
-        """Gravity vector [m/s^2] in base; takes effect on the next sample."""
+        """Gravity vector [m/s^2] in base; takes effect on the next sample (ValueError outside
+        its range)."""
+        _check_ranges(gravity=gravity)
         self.adjust.set_gravity(gravity)
 
     def set_thresholds(self, static: np.ndarray, velocity: np.ndarray,
@@ -311,6 +302,10 @@ class EstimatorCore:
     def reset(self) -> None:
         """Restart the acceleration filter, observer and detector (after a gap or a bag loop)."""
         self.flush()
+        self._restart()
+
+    def _restart(self) -> None:
+        self._held = None
         self._last_step = None
         self.accel.reset()
         self.observer.reset()
@@ -340,6 +335,22 @@ class EstimatorCore:
         if not self._has_friction:
             fr = np.where(np.isfinite(fr), fr, 0.0)
         return H, Hdot, c, g, fr
+
+    def status(self) -> CoreStatus:
+        """The core's health for /diagnostics (estimation/health.py turns it into a verdict)."""
+        warnings = tuple(w for w in (self.effort_warning, self.labels.warning, self.model_warning)
+                         if w)
+        return CoreStatus(samples=self.samples, faults=self.faults, fault=self._fault,
+                          last_fault=self._last_fault, refused=self.refused, warnings=warnings)
+
+    def _fail(self, what: str, stamp_ns: int) -> None:
+        """A non-finite value reached the state: restart it all (the next finite sample starts
+        afresh, the collision flag is released) and keep the reason until a finite output."""
+        self.faults += 1
+        self._fault = self._last_fault = f"{what} at {stamp_ns} ns"
+        self._restart()
+        self.warn(f"non-finite {what} at {stamp_ns} ns: estimator reset (filter, observer, "
+                  "collision flag)")
 
     # -- conversions ----------------------------------------------------------------------------
     def to_current(self, effort: np.ndarray, source: str) -> np.ndarray:
@@ -374,6 +385,13 @@ class EstimatorCore:
         if self.effort_warning:
             self.warn(self.effort_warning)
 
+    def _check_labels(self, measured: np.ndarray, predicted: np.ndarray, source: str) -> None:
+        """Warn when the measured currents fit other joints' predictions (estimation/labels.py)."""
+        before = self.labels.warning
+        self.labels.update(measured, predicted, source)
+        if self.labels.warning and self.labels.warning != before:
+            self.warn(self.labels.warning)
+
     def _adopt_rate(self, steps_ns: np.ndarray) -> None:
         """With ``rate_hz: 0``: redesign the acceleration filter for the measured sample rate when
         it differs from the robot's nominal RTDE rate by more than 20 % (e.g. a CB3 at 125 Hz)."""
@@ -399,6 +417,11 @@ class EstimatorCore:
         if sample.effort is None:
             return None
         stamp = sample.stamp_ns
+        if not _finite(sample.q, sample.qd, sample.effort,
+                       np.zeros(0) if sample.wrench is None else sample.wrench):
+            self.refused += 1
+            self.warn(f"sample {stamp} ns has non-finite inputs: skipped")
+            return None
         released = None
         if sample.reset or self._last_ns is None or stamp - self._last_ns > self.config.max_gap_s * 1e9 \
                 or stamp <= self._last_ns:
@@ -415,7 +438,11 @@ class EstimatorCore:
                 if len(self._rate_steps) >= 50:
                     self._adopt_rate(np.array(self._rate_steps))
         self._last_ns = stamp
-        qdd = self.accel.update(sample.qd, dt)
+        with np.errstate(all="ignore"):
+            qdd = self.accel.update(sample.qd, dt)
+        if not _finite(qdd):
+            self._fail("joint acceleration", stamp)
+            return released
         current = self.to_current(sample.effort, sample.effort_source)
         now = (sample, current, qdd, dt)
         if not self.config.latency_samples:
@@ -433,7 +460,12 @@ class EstimatorCore:
             return None
         return self._finish(held, self._last_step)
 
-    def _finish(self, item: tuple, qdd_motor: np.ndarray | None) -> EstimatorOutput:
+    def _finish(self, item: tuple, qdd_motor: np.ndarray | None) -> EstimatorOutput | None:
+        """The outputs of one sample; None (and a restart) when anything in them is not finite."""
+        with np.errstate(all="ignore"):
+            return self._outputs(item, qdd_motor)
+
+    def _outputs(self, item: tuple, qdd_motor: np.ndarray | None) -> EstimatorOutput | None:
         sample, current, qdd, dt = item
         stamp, q, qd, wrench = sample.stamp_ns, sample.q, sample.qd, sample.wrench
         self._last_step = qdd_motor  # the backward difference of the next sample to finish
@@ -442,15 +474,27 @@ class EstimatorCore:
         pred = self.adjust.apply(pred, q[None], qd[None], qdd[None], self.drive_gain)
         tau_m = self.drive_gain * current
         tau_rb = pred.tau[0] - pred.tau_external[0]
+        if not _finite(pred.current[0], tau_rb, pred.tau_external[0]):
+            self._fail("model prediction", stamp)
+            return None
         H, Hdot, c, g, fr = (x[0] for x in self._observer_terms(pred, q[None], qd[None], qdd[None]))
         beta = tau_m - fr + Hdot @ qd - c - g
-        r = self.observer.update(H @ qd, beta, dt)
+        p = H @ qd
+        if not _finite(p, beta):
+            self._fail("observer terms (H, C, g, friction)", stamp)
+            return None
+        r = self.observer.update(p, beta, dt)
+        tau_ext = tau_rb - tau_m
+        F, std = self.wrench.update(q, r if self.wrench.config.source == "residual" else tau_ext)
+        if not _finite(r, tau_ext, F):
+            self._fail("residual or wrench", stamp)
+            return None
         flag = (self.detector.update(r, qd, stamp, qdd) if self.gate_open and self.collision_enabled
                 else False)
         self._check_effort(current, pred.current[0], sample.effort_source)
+        self._check_labels(current, pred.current[0], sample.effort_source)
         self.samples += 1
-        tau_ext = tau_rb - tau_m
-        F, std = self.wrench.update(q, r if self.wrench.config.source == "residual" else tau_ext)
+        self._fault = None
         return EstimatorOutput(stamp, pred.current[0], tau_ext, r, flag, current, qdd,
                                None if wrench is None else -pred.tau_external[0], F, std)
 
@@ -522,4 +566,5 @@ class EstimatorCore:
         source = residual[a:b] if self.wrench.config.source == "residual" else out.external_torque[a:b]
         out.wrench[a:b], out.wrench_std[a:b] = self.wrench.run(qs, source)
         self._check_effort(current[a:b], pred.current, effort_source)
+        self._check_labels(current[a:b], pred.current, effort_source)
         self.samples += b - a

@@ -36,7 +36,11 @@ class MomentumObserver:
         return self._r.copy()
 
     def update(self, p: np.ndarray, beta: np.ndarray, dt: float) -> np.ndarray:
-        """Residual r (dof,) [N m] for momentum p = H qd and beta = tau_m - tau_F + C^T qd - g."""
+        """Residual r (dof,) [N m] for momentum p = H qd and beta = tau_m - tau_F + C^T qd - g.
+        A non-finite p, beta or dt restarts the observer and gives NaN for this sample only."""
+        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(beta)) and np.isfinite(dt)):
+            self.reset()
+            return np.full_like(self.gain, np.nan)
         if self._p0 is None:
             self._p0 = np.array(p, dtype=float)
             self._r = np.zeros_like(self.gain)
@@ -121,7 +125,10 @@ class CollisionDetector:
 
     def update(self, residual: np.ndarray, qd: np.ndarray, stamp_ns: int,
                qdd: np.ndarray | None = None) -> bool:
-        """New flag for one sample."""
+        """New flag for one sample; a non-finite residual releases it (the event ends)."""
+        if not np.all(np.isfinite(residual)):
+            self.reset()
+            return False
         thr = self.threshold(qd, qdd)
         ratio = np.abs(residual) / thr
         self._last_ns = stamp_ns

@@ -56,6 +56,10 @@ class JointOrder:
         if hit is not None:
             found, self.prefix = hit
         else:
+            if len(set(key)) != len(key):
+                twice = sorted({n for n in key if key.count(n) > 1})
+                raise InputError(f"joint names repeat {twice} (got {list(key)}): which value is "
+                                 "whose is unknown")
             where = {name: i for i, name in enumerate(key)}
             prefix = ""
             if any(n not in where for n in self.joint_names):
@@ -140,9 +144,12 @@ class SyncStats:
     without_wrench: int = 0
     current_fallback: int = 0
     resets: int = 0
+    messages: dict[str, str] = field(default_factory=dict)  # reason -> its last message
 
-    def drop(self, reason: str) -> None:
+    def drop(self, reason: str, message: str | None = None) -> None:
         self.dropped[reason] = self.dropped.get(reason, 0) + 1
+        if message is not None:
+            self.messages[reason] = message
 
     @property
     def dropped_total(self) -> int:
@@ -313,7 +320,7 @@ class Synchronizer:
 
     # -- internals ------------------------------------------------------------------------------
     def _reject(self, reason: str, message: str) -> None:
-        self.stats.drop(reason)
+        self.stats.drop(reason, message)
         self.warn(message)
 
     def _add_partner(self, stream: _Stream, what: str, stamp_ns: int,

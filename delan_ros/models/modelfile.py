@@ -76,6 +76,24 @@ def _reason(error: Exception) -> str:
     return text.strip().splitlines()[0][:120]
 
 
+def non_finite(raw: dict[str, Any]) -> str | None:
+    """What in a model file is not a finite number (weights, normalisation, drive), or None."""
+    for name, tensor in raw["state_dict"].items():
+        if torch.is_tensor(tensor) and tensor.is_floating_point():
+            bad = int((~torch.isfinite(tensor)).sum())
+            if bad:
+                return f"{bad} non-finite value(s) (NaN/inf) in weight '{name}'"
+    for group in ("normalisation", "robot_params"):
+        for key, value in (raw.get(group) or {}).items():
+            try:
+                values = torch.as_tensor(value, dtype=torch.float64)
+            except (TypeError, ValueError, RuntimeError):
+                return f"{group} '{key}' is not numbers ({value!r:.60})"
+            if not bool(torch.isfinite(values).all()):
+                return f"non-finite value(s) (NaN/inf) in {group} '{key}'"
+    return None
+
+
 def _robot_name(robot: str | Path) -> str:
     text = str(robot)
     if text.endswith((".yaml", ".yml")):
@@ -98,6 +116,9 @@ def load_checkpoint_model(path: str | Path, robot: str | Path | None = None,
     if joint_names is not None and tuple(joint_names) != names:
         raise ValueError(f"model {path} expects joints {list(names)}, got {list(joint_names)}")
     get_spec(raw["model"])
+    bad = non_finite(raw)
+    if bad:
+        raise ValueError(f"model {path} is unusable: {bad}")
     rp = raw["robot_params"]
     net = ZooModel(raw["model"], ModelConfig.from_dict(raw["model_config"]),
                    gear_ratio=rp["gear_ratio"], drive_gain=rp["drive_gain"],

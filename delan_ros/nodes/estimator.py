@@ -1,14 +1,23 @@
 """`estimator` node: predicted currents, external torque, momentum residual, collision flag and
 events, sensorless tool wrench (``~/zero_wrench`` zeroes its bias).
 
-Thin shell over :mod:`delan_ros.estimation` (parameters -> core, messages <-> arrays). Parameters:
-params/estimator.yaml (``--ros-args --params-file``); payload, gravity, thresholds, observer gains
-and ``effort_is`` can change at runtime (``ros2 param set /estimator payload_mass 2.5``).
+Thin shell over :mod:`delan_ros.estimation` (parameters -> core, messages <-> arrays, health ->
+/diagnostics). Parameters: params/estimator.yaml (``--ros-args --params-file``); payload, gravity,
+thresholds, observer gains and ``effort_is`` can change at runtime (``ros2 param set /estimator
+payload_mass 2.5``), inside the ranges of estimation/limits.py (a value outside is refused with
+the reason).
+
+Start-up: a parameter outside its range, an unknown robot or effort kind is one error line and exit
+status 1. The robot is ``ur_type`` or ``robot`` when given, else the model file's (as ``delan
+replay``). A model file that cannot be used (unreadable, NaN weights, trained for another robot than
+the one given) is not replaced by another model: the node logs the error, publishes no estimate
+and reports ERROR with the reason on /diagnostics until restarted with a usable model.
 """
 
 from __future__ import annotations
 
 import re
+import sys
 from array import array
 import time
 from collections import deque
@@ -31,11 +40,14 @@ from delan_ros import topics as T
 from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, make_model
 from delan_ros.estimation.gate import ModeGate
 from delan_ros.estimation.guard import InputGuard
+from delan_ros.estimation.health import CoreStatus, HealthMonitor
+from delan_ros.estimation.limits import range_errors
 from delan_ros.estimation.sync import InputError, JointOrder, SyncedSample, Synchronizer
 from delan_ros.estimation.wrench_frame import (UnknownFrameError, frames_from_params,
                                                tcp_offset_from_pose)
 from delan_ros.models.fast import keep_heap_memory
-from delan_ros.nodes.spin import declare_parameters, events_executor, spin_node
+from delan_ros.nodes.spin import StartError, declare_parameters, events_executor, spin_node
+from delan_ros.robot.params import load_robot_params
 
 TOPIC_DEFAULTS: dict[str, str] = {key: T.relative(topic) for key, topic in {
     "joint_states_topic": T.JOINT_STATES, "motor_currents_topic": T.MOTOR_CURRENTS,
@@ -51,7 +63,7 @@ TOPIC_DEFAULTS: dict[str, str] = {key: T.relative(topic) for key, topic in {
 def default_parameters() -> dict[str, Any]:
     """Every parameter with its default: topics from topics.py, the rest from EstimatorConfig."""
     cfg = EstimatorConfig()
-    out: dict[str, Any] = {"model": "", "robot": "ur10e", "ur_type": "",  # ur_type: the driver's name
+    out: dict[str, Any] = {"model": "", "robot": "", "ur_type": "",  # ur_type: the driver's name
                            **TOPIC_DEFAULTS, "tf_prefix": "", "tcp_offset": [0.0] * 6,
                            "qos_depth": 100, "qos_reliability": "best_effort",
                            "diagnostics_period_s": 1.0}
@@ -72,6 +84,38 @@ RUNTIME = {"payload_mass", "payload_com", "gravity", "threshold_static", "thresh
            "observer_gain", "effort_is", "release_ratio", "release_s"}
 
 
+NODE_RANGED = ("qos_depth", "diagnostics_period_s")  # the node's own ranged parameters
+QOS_RELIABILITY = ("best_effort", "reliable")
+LEVEL = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR}
+
+
+def check_start(params: dict[str, Any]) -> tuple[EstimatorConfig, str | None]:
+    """The config and robot name (None: the model's) of the start parameters, or StartError
+    naming every bad one."""
+    bad = range_errors({k: params[k] for k in NODE_RANGED})
+    if params["qos_reliability"] not in QOS_RELIABILITY:
+        bad.append(f"qos_reliability must be one of {', '.join(QOS_RELIABILITY)}, got "
+                   f"{params['qos_reliability']!r}")
+    config = None
+    try:
+        config = EstimatorConfig.from_params(params)
+    except (TypeError, ValueError) as error:
+        bad.append(str(error))
+    robot = str(params["ur_type"] or params["robot"]) or None
+    if robot is not None:
+        try:
+            load_robot_params(robot)
+        except (ValueError, OSError) as error:
+            bad.append(str(error))
+    try:
+        frames_from_params(params)
+    except (TypeError, ValueError) as error:
+        bad.append(str(error))
+    if bad or config is None:
+        raise StartError("estimator cannot start: " + "; ".join(bad))
+    return config, robot
+
+
 def _stamp_ns(header: Any) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
@@ -79,16 +123,33 @@ def _stamp_ns(header: Any) -> int:
 class EstimatorNode(Node):
     """Subscribes the CONTRACT inputs, runs the estimator core, publishes the four outputs."""
 
+    ROS_NAME = "estimator"
+
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("estimator", **kwargs)
+        super().__init__(self.ROS_NAME, **kwargs)
         p = declare_parameters(self, DEFAULTS)
         self.params = p
         self.warnings: deque[str] = deque(maxlen=200)
         self._warned_at: dict[str, float] = {}
-        self.config = EstimatorConfig.from_params(p)
-        self.model_name, model = self._load_model(str(p["model"]),
-                                                    str(p["ur_type"] or p["robot"]))
-        self.core = EstimatorCore(model, self.config, warn=self._warn)
+        self.health = HealthMonitor()
+        self.bad_messages = 0
+        self.published = 0
+        self.config, robot = check_start(p)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(float(p["diagnostics_period_s"]), self.publish_diagnostics)
+        self.core: EstimatorCore | None = None
+        self.model_name = str(p["model"]) or "nominal"
+        try:
+            self.model_name, model = self._load_model(str(p["model"]), robot)
+            self.core = EstimatorCore(model, self.config, warn=self._warn)
+        except (ValueError, OSError) as error:
+            self.health.fatal = (f"cannot use model '{p['model']}': {error}; NOT estimating (no "
+                                 "outputs) until restarted with a usable model")
+            self.warnings.append(self.health.fatal)
+            self.get_logger().error(self.health.fatal)
+            self.add_on_set_parameters_callback(lambda _: SetParametersResult(
+                successful=False, reason="not estimating (the model is unusable): restart the node"))
+            return
         self.sync = Synchronizer(self.config.sync, warn=self._warn, notice=self._notice)
         self.guard = InputGuard(self.core.robot.params)
         self.gate = ModeGate()
@@ -98,8 +159,6 @@ class EstimatorNode(Node):
         self.names = [self._prefix + n for n in self.core.joint_names]  # as the inputs carry them
         self._out_msgs = [JointState(name=self.names) for _ in range(3)]  # reused: names set once
         self._bool = Bool()
-        self.bad_messages = 0
-        self.published = 0
         self._latency: deque[float] = deque(maxlen=5000)
         self._emit_times: deque[float] = deque(maxlen=5000)
 
@@ -125,7 +184,6 @@ class EstimatorNode(Node):
                                  lambda m: self.on_mode(safety_mode=m.data), 10)
         self.create_subscription(Bool, p["freedrive_topic"],
                                  lambda m: self.on_mode(freedrive=m.data), 10)
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_subscription(JointState, p["joint_states_topic"], self.on_joint_state, sub_qos)
         self.create_subscription(JointState, p["motor_currents_topic"], self.on_currents, sub_qos)
         self.create_subscription(WrenchStamped, p["wrench_topic"], self.on_wrench, sub_qos)
@@ -133,7 +191,6 @@ class EstimatorNode(Node):
         if not any(p["tcp_offset"]):  # measured from the driver's TCP pose instead
             self._tcp_checked = -1e9
             self.create_subscription(PoseStamped, p["tcp_pose_topic"], self.on_tcp_pose, sub_qos)
-        self.create_timer(float(p["diagnostics_period_s"]), self.publish_diagnostics)
         self._last_input = time.monotonic()
         # end of a stream: at least 1 s of no input callbacks (a busy executor can hold queued
         # inputs back for a few hundred ms; releasing then would drop their partners)
@@ -149,16 +206,11 @@ class EstimatorNode(Node):
             self.get_logger().warning(self.core.model_warning)
 
     # -- set-up ---------------------------------------------------------------------------------
-    def _load_model(self, path: str, robot: str) -> tuple[str, Any]:
+    def _load_model(self, path: str, robot: str | None) -> tuple[str, Any]:
+        """The model (its robot when ``robot`` is None); ValueError / OSError when unusable."""
         if path in ("", "nominal"):
             return "nominal", make_model(None, robot)
-        try:
-            return path, make_model(path, robot)
-        except (ValueError, OSError) as error:
-            self.get_logger().error(f"cannot use model '{path}' for robot '{robot}': {error}; "
-                                    "FALLING BACK to the nominal model")
-            self.warnings.append(f"model fallback: {error}")
-            return f"nominal (fallback: {path} unusable)", make_model(None, robot)
+        return path, make_model(path, robot)
 
     def _use_prefix(self) -> None:
         """Outputs carry the joint names as the inputs do (the tf prefix found on them)."""
@@ -206,6 +258,8 @@ class EstimatorNode(Node):
     def release_stale(self) -> None:
         """Release pending samples when every input has been quiet for ``stream_timeout_s`` (at
         least 1 s), and the sample ``latency_samples`` holds back."""
+        if not self.context.ok():
+            return
         if time.monotonic() - self._last_input > self._quiet_s:
             if self.sync.pending:
                 self._emit(self.sync.flush(), time.perf_counter())
@@ -213,7 +267,19 @@ class EstimatorNode(Node):
             if held is not None:
                 self._publish(held, time.perf_counter())
 
+    def _refuse(self, topic: str, stamp: int, error: Exception) -> None:
+        """One input message refused: counted by topic for /diagnostics, logged (throttled)."""
+        self.bad_messages += 1
+        self.health.refuse(topic, str(error))
+        self._warn(f"skipped /{topic} message at {stamp} ns: {error}")
+
+    def _report_order_changes(self) -> None:
+        while self.guard.changed_order:
+            self._notice(self.guard.changed_order.pop(0))
+
     def on_joint_state(self, msg: JointState) -> None:
+        if not self.context.ok():  # a backlog after shutdown: nothing to publish to
+            return
         t_in = time.perf_counter()
         self._last_input = time.monotonic()
         stamp = _stamp_ns(msg.header)
@@ -225,9 +291,9 @@ class EstimatorNode(Node):
             if effort is not None and self.config.effort_is == "current":
                 self.guard.check_current(effort, "joint_states effort (current)")
         except InputError as error:
-            self.bad_messages += 1
-            self._warn(f"skipped /joint_states message at {stamp} ns: {error}")
+            self._refuse("joint_states", stamp, error)
             return
+        self._report_order_changes()
         if self.order.prefix != self._prefix:
             self._use_prefix()
         self._last_q = (stamp, q)
@@ -238,27 +304,30 @@ class EstimatorNode(Node):
         self._emit(self.sync.add_joint_state(stamp, q, qd, effort), t_in)
 
     def on_currents(self, msg: JointState) -> None:
+        if not self.context.ok():
+            return
         t_in = time.perf_counter()
         self._last_input = time.monotonic()
         stamp = _stamp_ns(msg.header)
         try:
             current = self.order.take(msg.name, msg.effort, "motor_currents effort")
-            self.guard.check_current(current)
+            self.guard.check_current(current, names=msg.name)
         except InputError as error:
-            self.bad_messages += 1
-            self._warn(f"skipped /motor_currents message at {stamp} ns: {error}")
+            self._refuse("motor_currents", stamp, error)
             return
+        self._report_order_changes()
         self._emit(self.sync.add_current(stamp, current), t_in)
 
     def on_wrench(self, msg: WrenchStamped) -> None:
+        if not self.context.ok():
+            return
         t_in = time.perf_counter()
         self._last_input = time.monotonic()
         f, m = msg.wrench.force, msg.wrench.torque
         try:
             w = self.frames.to_tool0(msg.header.frame_id, np.array([f.x, f.y, f.z, m.x, m.y, m.z]))
         except UnknownFrameError as error:
-            self.bad_messages += 1
-            self._warn(str(error))
+            self._refuse("wrench", _stamp_ns(msg.header), error)
             return
         self._emit(self.sync.add_wrench(_stamp_ns(msg.header), w), t_in)
 
@@ -293,6 +362,15 @@ class EstimatorNode(Node):
                 continue
             if out is not None:
                 self._publish(out, t_in)
+            elif self._event_open and not self.core.detector.active:
+                self._release(sample.stamp_ns)  # the core restarted (non-finite state)
+
+    def _release(self, stamp_ns: int) -> None:
+        """The collision flag goes false without an output (the core reset its detector)."""
+        self._bool.data = False
+        self.pub_collision.publish(self._bool)
+        self._event_open = False
+        self._publish_event(stamp_ns)
 
     def _publish(self, out: Any, t_in: float) -> None:
         """The outputs of one sample, each with its input stamp; an event on onset / release."""
@@ -349,40 +427,52 @@ class EstimatorNode(Node):
                 "max": float(lat.max())}
 
     def publish_diagnostics(self) -> None:
-        """Rate, latency, dropped samples and set-up on /diagnostics."""
+        """Health (estimation/health.py: level, message with counts and reasons), rate, latency,
+        dropped samples and set-up on /diagnostics."""
+        if not self.context.ok():
+            return
+        core = self.core
+        robot = core.model.robot if core is not None else str(self.params["ur_type"]
+                                                               or self.params["robot"])
+        status = DiagnosticStatus(name="delan_ros: estimator", hardware_id=robot)
+        if core is None:
+            health = self.health.report(CoreStatus())
+            values = {"model": self.model_name}
+        else:
+            stats = self.sync.stats
+            health = self.health.report(core.status(), stats.dropped, stats.messages)
+            values = self._values()
+        status.level, status.message = LEVEL[health.level], health.message
+        values.update(health.values)
+        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.pub_diag.publish(msg)
+
+    def _values(self) -> dict[str, str]:
+        """The key / value pairs of a running estimator's diagnostics."""
         times = np.array(self._emit_times)
         recent = times[times > time.perf_counter() - 5.0] if times.size else times
         rate = (len(recent) - 1) / (recent[-1] - recent[0]) if len(recent) > 2 else 0.0
         lat = self.latency_stats()
         stats = self.sync.stats
-        status = DiagnosticStatus(name="delan_ros: estimator", hardware_id=self.core.model.robot)
-        problems = [w for w in (self.core.effort_warning,) if w]
-        if "fallback" in self.model_name:
-            problems.append(f"model {self.model_name}")
-        if self.core.model_warning:
-            problems.append(self.core.model_warning)
-        status.level = DiagnosticStatus.WARN if problems else DiagnosticStatus.OK
-        status.message = "; ".join(problems) if problems else "running"
-        values = {"rate_hz": f"{rate:.1f}", "latency_p50_ms": f"{lat['p50'] * 1e3:.3f}",
-                  "latency_p99_ms": f"{lat['p99'] * 1e3:.3f}", "published": str(self.published),
-                  "dropped": str(stats.dropped_total + self.bad_messages),
-                  "dropped_by_reason": str(dict(stats.dropped, bad_message=self.bad_messages)),
-                  "without_wrench": str(stats.without_wrench), "resets": str(stats.resets),
-                  "model": self.model_name, "effort_is": self.config.effort_is,
-                  "payload_mass": f"{self.core.adjust.payload_mass:g}",
-                  "collision": str(self.core.detector.active),
-                  "collision_detection": "on" if self.core.collision_enabled else "off",
-                  "collision_gate": "open" if self.gate.open else f"closed: {self.gate.reason}",
-                  "latency_samples": str(self.config.latency_samples),
-                  "wrench_mode": self.config.wrench_mode,
-                  "wrench_jacobian": self.core.wrench.source_name,
-                  "wrench_std": " ".join(f"{x:.3g}" for x in self.core.wrench.last_std),
-                  "wrench_std_source": self.core.wrench_sigma_source,
-                  "wrench_bias": " ".join(f"{x:.3g}" for x in self.core.wrench.bias)}
-        status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = self.get_clock().now().to_msg()
-        self.pub_diag.publish(array)
+        core = self.core
+        return {"rate_hz": f"{rate:.1f}", "latency_p50_ms": f"{lat['p50'] * 1e3:.3f}",
+                "latency_p99_ms": f"{lat['p99'] * 1e3:.3f}", "published": str(self.published),
+                "dropped": str(stats.dropped_total + self.bad_messages),
+                "dropped_by_reason": str(dict(stats.dropped, bad_message=self.bad_messages)),
+                "without_wrench": str(stats.without_wrench), "resets": str(stats.resets),
+                "model": self.model_name, "effort_is": self.config.effort_is,
+                "payload_mass": f"{core.adjust.payload_mass:g}",
+                "collision": str(core.detector.active),
+                "collision_detection": "on" if core.collision_enabled else "off",
+                "collision_gate": "open" if self.gate.open else f"closed: {self.gate.reason}",
+                "latency_samples": str(self.config.latency_samples),
+                "wrench_mode": self.config.wrench_mode,
+                "wrench_jacobian": core.wrench.source_name,
+                "wrench_std": " ".join(f"{x:.3g}" for x in core.wrench.last_std),
+                "wrench_std_source": core.wrench_sigma_source,
+                "wrench_bias": " ".join(f"{x:.3g}" for x in core.wrench.bias)}
 
     # -- runtime parameters ---------------------------------------------------------------------
     def on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
@@ -429,4 +519,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

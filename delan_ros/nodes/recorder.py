@@ -9,6 +9,7 @@ is read back with the data layer (``read_bag``) and saved as a dataset ``.npz`` 
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import fields
 from pathlib import Path
@@ -227,4 +228,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -11,6 +11,7 @@ seconds and retried with back-off; a controller lacking a required output is rep
 
 from __future__ import annotations
 
+import sys
 import threading
 from typing import Any
 
@@ -201,4 +202,4 @@ def main(args: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -1,13 +1,18 @@
-"""The Jazzy ``main()`` pattern shared by every node: init, spin, clean shutdown on SIGINT."""
+"""The Jazzy ``main()`` pattern shared by every node: init, spin, clean shutdown on SIGINT / SIGTERM,
+one error line when a node cannot start."""
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from typing import Any, Callable
 
 import rclpy
+import rclpy.logging
 from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 from rclpy.node import Node
 
 
@@ -36,23 +41,36 @@ def events_executor() -> Any:
     return EventsExecutor()
 
 
+class StartError(Exception):
+    """A node cannot start with its parameters: ``spin_node`` logs the message as one error line
+    and exits with status 1 (no traceback)."""
+
+
 def spin_node(factory: Callable[[], Node], args: list[str] | None = None,
               executor: Callable[[], Any] | None = None) -> int:
-    """Build a node with ``factory`` after ``rclpy.init`` and spin it until Ctrl-C / shutdown.
+    """Build a node with ``factory`` after ``rclpy.init`` and spin it until SIGINT / SIGTERM /
+    shutdown; 0 on a clean stop, 1 when the node refused to start (:class:`StartError`).
 
-    ``executor``: optional factory of the executor to spin with (None or returning None: rclpy's
-    default)."""
-    rclpy.init(args=sys.argv if args is None else args)
+    SIGINT and SIGTERM only set a flag that the spin loop reads between callbacks: no
+    KeyboardInterrupt is raised inside a callback (a backlog of messages stops cleanly), and the
+    context stays valid until the node was closed (``close()``: background threads that publish)
+    and destroyed. ``executor``: optional factory of the executor (None or returning None: rclpy's
+    SingleThreadedExecutor)."""
+    rclpy.init(args=sys.argv if args is None else args,
+               signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set())
+                for sig in (signal.SIGINT, signal.SIGTERM)}
     node = None
     try:
         node = factory()
-        chosen = executor() if executor is not None else None
-        if chosen is None:
-            rclpy.spin(node)
-        else:  # spin_once loop: SIGINT then ends it (EventsExecutor.spin() does not return on it)
-            chosen.add_node(node)
-            while rclpy.ok():
-                chosen.spin_once(timeout_sec=0.1)
+        chosen = (executor() if executor is not None else None) or SingleThreadedExecutor()
+        chosen.add_node(node)
+        while rclpy.ok() and not stop.is_set():
+            chosen.spin_once(timeout_sec=0.1)
+    except StartError as error:
+        rclpy.logging.get_logger(_node_name(factory)).error(str(error))
+        return 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -60,8 +78,15 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None,
             close = getattr(node, "close", None)
             if callable(close):
                 close()
-            if rclpy.ok():  # after SIGINT the context is already gone: nothing to log to
+            if rclpy.ok():
                 node.get_logger().info("shutting down")
             node.destroy_node()
         rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     return 0
+
+
+def _node_name(factory: Callable[[], Node]) -> str:
+    """The logger name for a node that failed to start (its class's ROS name, e.g. estimator)."""
+    return str(getattr(factory, "ROS_NAME", getattr(factory, "__name__", "node")))
