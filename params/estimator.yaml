@@ -1,10 +1,18 @@
 # Parameters of the `estimator` node (ROS 2 params file; `delan replay` reads the same section).
 # ros2 run delan_ros estimator --ros-args --params-file params/estimator.yaml -p model:=model.pt
+# Every number has a physical range (delan_ros/estimation/limits.py, the one table): a value outside
+# it stops the start with one error line (exit 1) and is refused by `ros2 param set` with the reason
+# (`ros2 param describe /estimator NAME` shows the range).
+# A model file that cannot be used (unreadable, NaN / inf weights, trained for another robot than
+# robot / ur_type) is not replaced by another model: the node publishes no estimate and reports
+# ERROR with the reason on /diagnostics until restarted with a usable one.
 estimator:
   ros__parameters:
     model: ""                 # trained model (.pt, delan train) or overlay (.yaml, delan diagnose
                               # --write-overlay); "" or "nominal": the bare nominal model (WARN)
-    robot: ur10e              # robot type (ur3 ... ur30, docs/robots.md) or a params YAML
+    robot: ""                 # robot type (ur3 ... ur30, docs/robots.md) or a params YAML; "": the
+                              # model's robot (as delan replay), ur10e for the nominal model; set and
+                              # different from the model's: refused (ERROR, no estimate)
     ur_type: ""               # the UR driver's name for it; when set, it wins over robot
     # Topics default to CONTRACT section 2 (delan_ros/topics.py) as relative names (joint_states,
     # delan/collision, ...: --ros-args -r __ns:=/ur moves them); override with e.g.
@@ -53,4 +61,4 @@ estimator:
     wrench_moment_test: 11.34 # wrench mode: moments under this chi-square(3) are 0 (a point force)
     # Collision gate: robot_mode_topic, safety_mode_topic (std_msgs/Int32, RTDE codes) and
     # freedrive_topic (std_msgs/Bool) pause detection unless running normally (topics.py defaults)
-    diagnostics_period_s: 1.0 # /diagnostics publishing period
+    diagnostics_period_s: 1.0 # /diagnostics publishing period [s]

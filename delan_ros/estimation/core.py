@@ -389,7 +389,7 @@ class EstimatorCore:
         """Warn when the measured currents fit other joints' predictions (estimation/labels.py)."""
         before = self.labels.warning
         self.labels.update(measured, predicted, source)
-        if self.labels.warning and self.labels.warning != before:
+        if self.labels.warning and before is None:
             self.warn(self.labels.warning)
 
     def _adopt_rate(self, steps_ns: np.ndarray) -> None:

@@ -8,7 +8,6 @@ e.g. ``gravity must be 3 numbers in [-30, 30] m/s^2, got [0, 0, 1e+308]``. The b
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -112,7 +111,3 @@ def six(value: Any, name: str) -> tuple[float, ...]:
         raise ValueError(reason)
     return tuple(float(x) for x in RANGES[name].values(value))
 
-
-def in_range(name: str, value: float) -> bool:
-    """True when a scalar is inside ``name``'s range (math.inf and NaN never are)."""
-    return math.isfinite(float(value)) and RANGES[name].error(name, value) is None

@@ -41,7 +41,7 @@ from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, make_model
 from delan_ros.estimation.gate import ModeGate
 from delan_ros.estimation.guard import InputGuard
 from delan_ros.estimation.health import CoreStatus, HealthMonitor
-from delan_ros.estimation.limits import range_errors
+from delan_ros.estimation.limits import RANGES, range_errors
 from delan_ros.estimation.sync import InputError, JointOrder, SyncedSample, Synchronizer
 from delan_ros.estimation.wrench_frame import (UnknownFrameError, frames_from_params,
                                                tcp_offset_from_pose)
@@ -127,7 +127,8 @@ class EstimatorNode(Node):
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(self.ROS_NAME, **kwargs)
-        p = declare_parameters(self, DEFAULTS)
+        p = declare_parameters(self, DEFAULTS, descriptions={name: RANGES[name].describe()
+                                                             for name in RANGES if name in DEFAULTS})
         self.params = p
         self.warnings: deque[str] = deque(maxlen=200)
         self._warned_at: dict[str, float] = {}

@@ -17,16 +17,22 @@ from rclpy.node import Node
 
 
 def declare_parameters(node: Node, defaults: dict[str, Any], *,
-                       loose_floats_only: bool = False) -> dict[str, Any]:
+                       loose_floats_only: bool = False,
+                       descriptions: dict[str, str] | None = None) -> dict[str, Any]:
     """Declare every parameter of ``defaults`` on ``node`` and return their values.
 
     Types are loose (``-p frequency:=500`` sets a float parameter too; the node validates values),
-    or, with ``loose_floats_only``, only the float parameters are.
+    or, with ``loose_floats_only``, only the float parameters are. ``descriptions``: the text
+    ``ros2 param describe`` shows (e.g. the parameter's range).
     """
-    loose, strict = ParameterDescriptor(dynamic_typing=True), ParameterDescriptor()
-    return {name: node.declare_parameter(
-                name, value, loose if not loose_floats_only or isinstance(value, float) else strict
-            ).value for name, value in defaults.items()}
+    descriptions = descriptions or {}
+
+    def descriptor(name: str, value: Any) -> ParameterDescriptor:
+        return ParameterDescriptor(dynamic_typing=not loose_floats_only or isinstance(value, float),
+                                   description=descriptions.get(name, ""))
+
+    return {name: node.declare_parameter(name, value, descriptor(name, value)).value
+            for name, value in defaults.items()}
 
 
 def events_executor() -> Any:

@@ -160,18 +160,6 @@ def test_runtime_parameters(setup) -> None:
     assert est.core.adjust.payload_mass == 2.5
 
 
-def test_unusable_model_falls_back_to_nominal_with_an_error(ros, tmp_path) -> None:
-    bogus = tmp_path / "ur5_model.pt"
-    bogus.write_bytes(b"not a model")
-    node = EstimatorNode(parameter_overrides=[Parameter("model", value=str(bogus))])
-    try:
-        assert node.model_name.startswith("nominal (fallback")
-        assert any("model fallback" in w for w in node.warnings)
-        assert isinstance(node.core.model, NominalModel)
-    finally:
-        node.destroy_node()
-
-
 @pytest.fixture(scope="module")
 def ur5_model(tmp_path_factory):
     """A (barely) trained ffnn for the UR5, written by the training code."""
@@ -189,18 +177,25 @@ def ur5_model(tmp_path_factory):
     return out
 
 
-def test_model_for_another_robot_falls_back_and_keeps_running(setup, ur5_model) -> None:
+def test_the_robot_comes_from_the_model_and_a_mismatch_is_refused(setup, ur5_model) -> None:
+    """Issue 20 point 2: no robot parameter: the model's robot (as delan replay); another robot
+    given: no estimate, ERROR with the reason (test/models/test_bad_model_files.py)."""
     est, player, ex = setup
+    for extra in ([], [Parameter("robot", value="ur5")], [Parameter("ur_type", value="ur5")]):
+        node = EstimatorNode(parameter_overrides=[Parameter("model", value=str(ur5_model))] + extra)
+        try:
+            assert node.core.model.robot == "ur5" and node.model_name == str(ur5_model)
+        finally:
+            node.destroy_node()
     node = EstimatorNode(parameter_overrides=[Parameter("model", value=str(ur5_model)),
                                               Parameter("robot", value="ur10e")])
     try:
-        assert node.model_name.startswith("nominal (fallback")
-        assert any("ur5" in w for w in node.warnings), list(node.warnings)
-        assert node.core.model.robot == "ur10e"
+        assert node.core is None and not list(node.subscriptions)
+        assert "trained for robot 'ur5', not 'ur10e'" in node.health.fatal
+        assert any("NOT estimating" in w for w in node.warnings)
     finally:
         node.destroy_node()
     right = EstimatorNode(parameter_overrides=[Parameter("model", value=str(ur5_model)),
-                                               Parameter("robot", value="ur5"),
                                                Parameter("use_wrench", value=False)])
     try:
         assert right.model_name == str(ur5_model) and right.core.model.robot == "ur5"
