@@ -154,3 +154,39 @@ def test_node_reports_unreachable_controller_within_seconds() -> None:
         closed.close()
     assert errors and "127.0.0.1:30004 refused" in errors[0]
     assert not listener.got[T.JOINT_STATES]
+
+
+def test_executable_stops_on_sigint_without_an_error(server) -> None:
+    """Issue 20 point 6: SIGINT while streaming stops the bridge thread before the context goes:
+    exit 0, no '[ERROR] RTDE bridge stopped: Failed to publish: publisher's context is invalid'."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parents[2]
+    env = dict(os.environ, PYTHONUNBUFFERED="1",
+               PYTHONPATH=os.pathsep.join([str(repo), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.Popen([sys.executable, "-m", "delan_ros.nodes.rtde_bridge", "--ros-args",
+                             "-r", "__ns:=/sigint", "-p", f"robot_ip:={server.host}"],
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines = []
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            line = proc.stdout.readline()
+            lines.append(line)
+            if "streaming" in line or not line:
+                break
+        assert any("streaming" in line for line in lines), lines
+        time.sleep(1.0)  # publishing from the bridge thread
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = "".join(lines) + out
+    assert proc.returncode == 0, text
+    assert "shutting down" in text, text  # the context was still valid when the node closed
+    assert "[ERROR]" not in text and "Traceback" not in text and "context is invalid" not in text, text
