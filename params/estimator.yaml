@@ -52,7 +52,8 @@ estimator:
     release_ratio: 0.5        # release below this fraction of the threshold ...
     release_s: 0.05           # ... held this long
     collision_without_model: false  # true: detection with the bare nominal model too (false collisions)
-    effort_check_samples: 250 # samples to decide whether efforts look like the other kind
+    effort_check_samples: 250 # samples to decide whether efforts look like the other kind, and the
+                              # window of the joint-label check (currents fitting other joints)
     latency_samples: 1        # 1: outputs one sample (2 ms) late, with the motor models' rotor term
     # Sensorless tool wrench on delan/wrench (tool0; docs/estimation.md); service ~/zero_wrench
     wrench_mode: wrench       # wrench (force + moment) or force (a point force at tool0, moments 0)

@@ -498,6 +498,19 @@ class EstimatorCore:
         return EstimatorOutput(stamp, pred.current[0], tau_ext, r, flag, current, qdd,
                                None if wrench is None else -pred.tau_external[0], F, std)
 
+    def _count_batch_faults(self, out: BatchOutput, a: int, b: int) -> None:
+        """Rows of a batch whose outputs are not finite: counted as faults (the observer and the
+        detector restarted on them; the rows are NaN, the next finite row starts afresh)."""
+        with np.errstate(invalid="ignore"):
+            bad = ~(np.isfinite(out.residual[a:b]).all(1)
+                    & np.isfinite(out.predicted_current[a:b]).all(1)
+                    & np.isfinite(out.external_torque[a:b]).all(1))
+        if bad.any():
+            self.faults += int(bad.sum())
+            last = a + int(np.flatnonzero(bad)[-1])
+            self._last_fault = f"non-finite outputs at {int(out.stamps[last])} ns"
+        self._fault = self._last_fault if bad.size and bad[-1] else None
+
     # -- a batch (replay) -----------------------------------------------------------------------
     def process_batch(self, stamps: np.ndarray, q: np.ndarray, qd: np.ndarray, effort: np.ndarray,
                       wrench: np.ndarray | None = None, effort_source: str = "motor_currents",
@@ -565,6 +578,7 @@ class EstimatorCore:
                 flags[k] = det.update(residual[k], qd[k], stamp, qdds[k - a])
         source = residual[a:b] if self.wrench.config.source == "residual" else out.external_torque[a:b]
         out.wrench[a:b], out.wrench_std[a:b] = self.wrench.run(qs, source)
+        self._count_batch_faults(out, a, b)
         self._check_effort(current[a:b], pred.current, effort_source)
         self._check_labels(current[a:b], pred.current, effort_source)
         self.samples += b - a

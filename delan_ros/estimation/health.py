@@ -55,6 +55,7 @@ class HealthMonitor:
         self.reasons: dict[str, str] = {}  # reason key -> the last message of that kind
         self._seen: Counter[str] = Counter()  # counts at the last report
         self._faults_seen = 0
+        self._in_fault = False  # the last report was in a fault
         self._samples_seen = 0
         self.fatal: str | None = None  # nothing can be estimated (unusable model)
 
@@ -86,8 +87,10 @@ class HealthMonitor:
             errors.append(f"every input refused, no output: {refused_text}")
         elif window:
             warnings.append(f"inputs refused: {refused_text}")
-        if faults and not core.fault:
-            warnings.append(f"recovered from {faults} non-finite state(s) (last: {core.last_fault})")
+        if (faults or self._in_fault) and not core.fault:
+            warnings.append(f"recovered from non-finite state(s) ({core.faults} so far, last: "
+                            f"{core.last_fault})")
+        self._in_fault = core.fault is not None
         warnings += list(core.warnings)
         level = "error" if errors else "warn" if warnings else "ok"
         values = {"refused": str(sum(totals.values())), "refused_in_period": str(sum(window.values())),

@@ -15,6 +15,7 @@ import pytest
 
 from delan_ros.estimation.contacts import synthesize
 from delan_ros.estimation.core import EstimatorConfig, EstimatorCore
+from delan_ros.estimation.health import HealthMonitor
 from delan_ros.estimation.sync import SyncedSample
 from delan_ros.models.inference import NominalModel
 from delan_ros.robot.model import load_robot
@@ -96,6 +97,7 @@ def test_outputs_stay_finite_status_tells_the_truth_and_detection_recovers(seed:
     chaos_end = int(1.3 * 500)  # then 0.3 s of clean stream before the contact
     offset, k, clean_run, absurd, refused, restored = 0, 0, 0, 0, 0, False
     index_of: dict[int, int] = {}
+    monitor, faults_reported = HealthMonitor(), 0
     flags: dict[int, bool] = {}
     while k < n:
         q, qd, cur = d.q[k].copy(), d.qd[k].copy(), d.current[k].copy()
@@ -135,6 +137,12 @@ def test_outputs_stay_finite_status_tells_the_truth_and_detection_recovers(seed:
         if status.faults > faults_before:  # a fault: reported, the flag released, no output
             assert status.fault is not None and status.last_fault == status.fault
             assert not core.detector.active and out is None
+        if k % 37 == 0:  # what /diagnostics would say now: ERROR exactly while a fault lasts
+            health = monitor.report(status)
+            assert (health.level == "error") == (status.fault is not None), health
+            if status.fault is None and status.faults > faults_reported:
+                assert "recovered from non-finite" in health.message
+            faults_reported = status.faults
         clean_run = 0 if trouble else clean_run + 1
         if clean_run >= 3:  # bounded recovery: three clean samples give an output again
             assert status.fault is None, (k, status)

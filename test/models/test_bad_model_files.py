@@ -55,12 +55,14 @@ def _group(group: str, key: str) -> Callable[[dict], None]:
 
 # (case, file builder, robot asked for ("" none), what the reason says)
 BAD_MODELS = [
-    ("nan weight", _edited(_poison("lv.W1", float("nan"))), "", "non-finite value(s) (NaN/inf) in weight 'lv.W1'"),
+    ("nan weight", _edited(_poison("lv.W1", float("nan"))), "",
+     "non-finite value(s) (NaN/inf) in weight 'lv.W1'"),
     ("inf weight", _edited(_poison("mf_kv_raw", float("inf"))), "", "in weight 'mf_kv_raw'"),
     ("-inf weight", _edited(_poison("sd", -float("inf"))), "", "in weight 'sd'"),
     ("nan normalisation", _edited(_group("normalisation", "current_std")), "",
      "normalisation 'current_std'"),
-    ("nan drive gain", _edited(_group("robot_params", "drive_gain")), "", "robot_params 'drive_gain'"),
+    ("nan drive gain", _edited(_group("robot_params", "drive_gain")), "",
+     "robot_params 'drive_gain'"),
     ("not a model", _bytes(lambda _: b"not a model"), "", "not a delan model file"),
     ("truncated", _bytes(lambda b: b[: len(b) // 2]), "", "not a delan model file"),
     ("another robot", _bytes(lambda b: b), "ur5", "trained for robot 'ur10e', not 'ur5'"),

@@ -226,3 +226,85 @@ def test_diagnostics_warn_on_currents_mislabelled_from_the_start(watched) -> Non
     assert status.level == DiagnosticStatus.WARN, status.message
     assert "mislabelled" in status.message and "shoulder_lift_joint" in status.message
     assert any("mislabelled" in w for w in est.warnings)
+
+
+class _PoisonedPredictions:
+    """Wraps the node's model: while ``on``, every prediction's gravity torque is NaN (a model
+    output gone non-finite; the node and its core are the real ones)."""
+
+    def __init__(self, model) -> None:
+        self.model, self.on = model, False
+
+    def __getattr__(self, name):
+        return getattr(self.model, name)
+
+    def predict(self, *args, **kwargs):
+        from dataclasses import replace
+
+        pred = self.model.predict(*args, **kwargs)
+        return replace(pred, g=pred.g * np.nan) if self.on else pred
+
+
+def test_non_finite_model_output_releases_the_flag_reports_error_and_recovers(ros) -> None:
+    """Issue 23 point 2: a contact is flagged on /delan/collision; the model's output turns NaN:
+    no NaN is published, the flag is released (with its event), /diagnostics says ERROR with the
+    reason; finite again, the residual is finite at once and the state WARN (recovered), then OK."""
+    from std_msgs.msg import Bool
+
+    from delan_ros import topics as T
+
+    est = EstimatorNode(parameter_overrides=QUIET + [Parameter("collision_without_model", value=True),
+                                                     Parameter("use_wrench", value=False)])
+    poisoned = _PoisonedPredictions(est.core.model)
+    est.core.model = poisoned
+    listener = Node("test_recovery")
+    flags: list[bool] = []
+    residuals: list[np.ndarray] = []
+    diags: list[DiagnosticStatus] = []
+    qos = QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE)
+    listener.create_subscription(Bool, T.COLLISION, lambda m: flags.append(m.data), qos)
+    listener.create_subscription(JointState, T.COLLISION_RESIDUAL,
+                                 lambda m: residuals.append(np.array(m.effort)), qos)
+    listener.create_subscription(
+        DiagnosticArray, "/diagnostics",
+        lambda m: diags.extend(s for s in m.status if s.name == "delan_ros: estimator"), 10)
+    ex = SingleThreadedExecutor()
+    ex.add_node(listener)
+    try:
+        assert spin_until(ex, lambda: est.pub_collision.get_subscription_count() >= 1
+                          and est.pub_diag.get_subscription_count() >= 1, 20.0)
+
+        def report() -> DiagnosticStatus:
+            n = len(diags)
+            est.publish_diagnostics()
+            assert spin_until(ex, lambda: len(diags) > n, 10.0)
+            return diags[-1]
+
+        d = synthesize(load_robot("ur10e"), 1.6, n_contacts=1, force_n=150.0, contact_s=0.4,
+                       quiet_s=0.5, seed=44)
+        onset = int(np.searchsorted(d.stamps, d.contacts[0].start_ns))
+        feed(est, d, range(onset + 50))  # into the contact
+        assert spin_until(ex, lambda: len(flags) >= onset + 40, 10.0)
+        assert flags[-1] is True and est._event_open
+        poisoned.on = True
+        feed(est, d, range(onset + 50, onset + 100))
+        assert spin_until(ex, lambda: not flags[-1], 10.0)  # released, no output for 50 samples
+        n_out = len(residuals)
+        assert not est._event_open and not est.core.detector.active
+        status = report()
+        assert status.level == DiagnosticStatus.ERROR, status.message
+        assert "non-finite estimator state (observer terms" in status.message
+        poisoned.on = False
+        feed(est, d, range(onset + 100, len(d.stamps)))  # the contact ended at onset + 200
+        assert spin_until(ex, lambda: len(residuals) >= n_out + len(d.stamps) - onset - 102, 10.0)
+        assert all(np.all(np.isfinite(r)) for r in residuals)
+        status = report()
+        assert status.level == DiagnosticStatus.WARN and "recovered from" in status.message
+        status = report()  # a period without faults: only the standing no-model warning is left
+        assert "non-finite" not in status.message and "recovered" not in status.message
+        assert status.message.startswith("no trained model")
+        assert flags[-1] is False
+    finally:
+        ex.shutdown()
+        listener.destroy_node()
+        est.destroy_node()
