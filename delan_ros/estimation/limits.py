@@ -83,6 +83,9 @@ RANGES: dict[str, Range] = {
     "threshold_acceleration": Range(0.0, _BIG, "N m s^2/rad", size=6),
     "release_ratio": Range(0.0, 1.0, low_open=True),
     "release_s": Range(0.0, 60.0, "s"),
+    # sensorless wrench (start-up; estimation/wrench.py checks the rest)
+    "wrench_damping": Range(0.0, 10.0),  # x the largest singular value
+    "wrench_moment_test": Range(0.0, 1000.0),  # chi-square(3) level; 0: off
     # filters and matching (start-up)
     "max_gap_s": Range(0.0, 60.0, "s", low_open=True),
     "rate_hz": Range(0.0, 10000.0, "Hz"),  # 0: the measured input rate

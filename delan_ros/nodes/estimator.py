@@ -93,6 +93,10 @@ def check_start(params: dict[str, Any]) -> tuple[EstimatorConfig, str | None]:
     """The config and robot name (None: the model's) of the start parameters, or StartError
     naming every bad one."""
     bad = range_errors({k: params[k] for k in NODE_RANGED})
+    for name, default in DEFAULTS.items():  # the types of the flags and names (numbers: ranges)
+        if isinstance(default, (bool, str)) and type(params[name]) is not type(default):
+            kind = "true or false" if isinstance(default, bool) else "a string"
+            bad.append(f"{name} must be {kind}, got {params[name]!r}")
     if params["qos_reliability"] not in QOS_RELIABILITY:
         bad.append(f"qos_reliability must be one of {', '.join(QOS_RELIABILITY)}, got "
                    f"{params['qos_reliability']!r}")

@@ -25,7 +25,8 @@ from std_msgs.msg import Int32
 
 from delan_ros import __version__
 from delan_ros import topics as T
-from delan_ros.nodes.spin import declare_parameters, spin_node
+from delan_ros.estimation.limits import range_errors
+from delan_ros.nodes.spin import StartError, declare_parameters, spin_node
 from delan_ros.robot.params import JOINT_NAMES
 from delan_ros.rtde.bridge import BridgeSample, Gap, RtdeBridge
 from delan_ros.rtde.probe import RtdeConnectionError, RtdeRecipeError
@@ -52,9 +53,14 @@ def _time(stamp_ns: int) -> Time:
 class RtdeBridgeNode(Node):
     """Publishes a controller's RTDE stream on the CONTRACT topics."""
 
+    ROS_NAME = "rtde_bridge"
+
     def __init__(self, **kwargs: Any) -> None:
-        super().__init__("rtde_bridge", **kwargs)
+        super().__init__(self.ROS_NAME, **kwargs)
         p = declare_parameters(self, DEFAULTS, loose_floats_only=True)  # frequency:=500 too
+        bad = range_errors({k: p[k] for k in ("qos_depth", "diagnostics_period_s")})
+        if bad:
+            raise StartError("rtde_bridge cannot start: " + "; ".join(bad))
         qos = QoSProfile(depth=int(p["qos_depth"]), reliability=ReliabilityPolicy.RELIABLE)
         self.names = list(JOINT_NAMES)
         self.pub_js = self.create_publisher(JointState, p["joint_states_topic"], qos)
@@ -70,11 +76,14 @@ class RtdeBridgeNode(Node):
         self.pub_lost = self.create_publisher(Int32, p["lost_samples_topic"], qos)
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         offset = [float(v) for v in p["tcp_offset"]]
-        self.bridge = RtdeBridge(
-            p["robot_ip"], float(p["frequency"]) or None, tcp_offset=offset,
-            clock_ns=lambda: self.get_clock().now().nanoseconds,
-            connect_timeout=float(p["connect_timeout"]), robot=p["robot"] or None,
-            rt_priority=int(p["rt_priority"]))
+        try:
+            self.bridge = RtdeBridge(
+                p["robot_ip"], float(p["frequency"]) or None, tcp_offset=offset,
+                clock_ns=lambda: self.get_clock().now().nanoseconds,
+                connect_timeout=float(p["connect_timeout"]), robot=p["robot"] or None,
+                rt_priority=int(p["rt_priority"]))
+        except (TypeError, ValueError, OSError) as error:
+            raise StartError(f"rtde_bridge cannot start: {error}") from None
         self._stop = threading.Event()
         self._last_samples = 0
         self._last_lost = 0

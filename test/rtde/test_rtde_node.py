@@ -190,3 +190,22 @@ def test_executable_stops_on_sigint_without_an_error(server) -> None:
     assert proc.returncode == 0, text
     assert "shutting down" in text, text  # the context was still valid when the node closed
     assert "[ERROR]" not in text and "Traceback" not in text and "context is invalid" not in text, text
+
+
+@pytest.mark.parametrize("name, value, reason", [
+    ("qos_depth", -5, "qos_depth must be a whole number"),
+    ("diagnostics_period_s", 0.0, "diagnostics_period_s must be in"),
+    ("robot", "ur11", "unknown robot 'ur11'"),
+    ("frequency", -3.0, "RTDE frequency must be in (0, 500] Hz"),
+])
+def test_bad_start_parameters_are_one_error(name, value, reason) -> None:
+    """A bad parameter stops the start with one reason (spin_node: one error line, exit 1)."""
+    from delan_ros.nodes.spin import StartError
+
+    rclpy.init()
+    try:
+        with pytest.raises(StartError, match="rtde_bridge cannot start") as info:
+            RtdeBridgeNode(parameter_overrides=[Parameter(name, value=value)])
+        assert reason in str(info.value)
+    finally:
+        rclpy.shutdown()
