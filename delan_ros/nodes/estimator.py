@@ -146,7 +146,6 @@ class EstimatorNode(Node):
         self.model_name = str(p["model"]) or "nominal"
         try:
             self.model_name, model = self._load_model(str(p["model"]), robot)
-            self.core = EstimatorCore(model, self.config, warn=self._warn)
         except (ValueError, OSError) as error:
             self.health.fatal = (f"cannot use model '{p['model']}': {error}; NOT estimating (no "
                                  "outputs) until restarted with a usable model")
@@ -155,6 +154,10 @@ class EstimatorNode(Node):
             self.add_on_set_parameters_callback(lambda _: SetParametersResult(
                 successful=False, reason="not estimating (the model is unusable): restart the node"))
             return
+        try:  # settings that do not fit this robot / model (accel_cutoff_hz above half its rate)
+            self.core = EstimatorCore(model, self.config, warn=self._warn)
+        except ValueError as error:
+            raise StartError(f"estimator cannot start: {error}") from None
         self.sync = Synchronizer(self.config.sync, warn=self._warn, notice=self._notice)
         self.guard = InputGuard(self.core.robot.params)
         self.gate = ModeGate()

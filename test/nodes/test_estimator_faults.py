@@ -60,6 +60,7 @@ BAD = [
     ("max_gap_s", 0.0, "max_gap_s"),
     ("sync_max_wait_s", -0.1, "sync_max_wait_s"),
     ("accel_cutoff_hz", 1e9, "accel_cutoff_hz"),
+    ("accel_cutoff_hz", 300.0, "accel cutoff must be in (0, 250"),  # in range, not for a UR10e
     ("wrench_damping", float("inf"), "wrench_damping must be in [0, 10]"),
     ("use_wrench", "x", "use_wrench must be true or false"),
     ("joint_states_topic", 5, "joint_states_topic must be a string"),
