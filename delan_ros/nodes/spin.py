@@ -74,6 +74,7 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None,
         chosen.add_node(node)
         while rclpy.ok() and not stop.is_set():
             chosen.spin_once(timeout_sec=0.1)
+        _restore(previous)  # a second Ctrl-C interrupts a close that hangs
     except StartError as error:
         rclpy.logging.get_logger(_node_name(factory)).error(str(error))
         return 1
@@ -88,9 +89,13 @@ def spin_node(factory: Callable[[], Node], args: list[str] | None = None,
                 node.get_logger().info("shutting down")
             node.destroy_node()
         rclpy.try_shutdown()
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+        _restore(previous)
     return 0
+
+
+def _restore(handlers: dict[int, Any]) -> None:
+    for sig, handler in handlers.items():
+        signal.signal(sig, handler)
 
 
 def _node_name(factory: Callable[[], Node]) -> str:
