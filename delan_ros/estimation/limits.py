@@ -17,7 +17,7 @@ import numpy as np
 @dataclass(frozen=True)
 class Range:
     """Closed range [low, high] (``low_open``: (low, high]) of a scalar or of each of ``size`` values
-    (``size`` 6 also takes one value for all joints); ``integer``: whole numbers only."""
+    (``per_joint``: one value also stands for all 6 joints); ``integer``: whole numbers only."""
 
     low: float
     high: float
@@ -25,10 +25,12 @@ class Range:
     size: int = 0  # 0: a scalar
     low_open: bool = False
     integer: bool = False
+    per_joint: bool = False
 
     def describe(self) -> str:
         lo = "(" if self.low_open else "["
-        what = {0: "", 3: "3 numbers ", 6: "one or 6 numbers "}.get(self.size, f"{self.size} numbers ")
+        what = ("one or 6 numbers " if self.per_joint else
+                f"{self.size} numbers " if self.size else "")
         kind = "a whole number " if self.integer else ""
         return f"{what}{kind}in {lo}{self.low:g}, {self.high:g}]" + (f" {self.unit}" if self.unit else "")
 
@@ -43,7 +45,7 @@ class Range:
         if any(isinstance(v, (bool, np.bool_, str)) for v in np.asarray(value, dtype=object).reshape(-1)):
             return None
         want = self.size or 1
-        if arr.shape == (1,) and want == 6:
+        if arr.shape == (1,) and self.per_joint:
             arr = np.repeat(arr, 6)
         return arr if arr.shape == (want,) else None
 
@@ -77,10 +79,10 @@ RANGES: dict[str, Range] = {
     "payload_mass": Range(0.0, 60.0, "kg"),  # twice the largest UR payload (UR30: 30 kg)
     "payload_com": Range(-2.0, 2.0, "m", size=3),
     # observer and detection (runtime)
-    "observer_gain": Range(0.1, 5000.0, "1/s", size=6),
-    "threshold_static": Range(0.0, _BIG, "N m", size=6, low_open=True),
-    "threshold_velocity": Range(0.0, _BIG, "N m s/rad", size=6),
-    "threshold_acceleration": Range(0.0, _BIG, "N m s^2/rad", size=6),
+    "observer_gain": Range(0.1, 5000.0, "1/s", size=6, per_joint=True),
+    "threshold_static": Range(0.0, _BIG, "N m", size=6, low_open=True, per_joint=True),
+    "threshold_velocity": Range(0.0, _BIG, "N m s/rad", size=6, per_joint=True),
+    "threshold_acceleration": Range(0.0, _BIG, "N m s^2/rad", size=6, per_joint=True),
     "release_ratio": Range(0.0, 1.0, low_open=True),
     "release_s": Range(0.0, 60.0, "s"),
     # sensorless wrench (start-up; estimation/wrench.py checks the rest)
@@ -96,6 +98,7 @@ RANGES: dict[str, Range] = {
     "stream_timeout_s": Range(0.0, 60.0, "s"),
     "reset_jump_s": Range(0.0, 3600.0, "s"),
     # node (start-up)
+    "tcp_offset": Range(-7.0, 7.0, "m, rad", size=6),  # [x, y, z, rx, ry, rz] in tool0
     "qos_depth": Range(1, 100_000, "messages", integer=True),
     "diagnostics_period_s": Range(0.05, 3600.0, "s"),  # 0 or less would spin a timer flat out
 }

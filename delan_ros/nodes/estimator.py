@@ -84,7 +84,7 @@ RUNTIME = {"payload_mass", "payload_com", "gravity", "threshold_static", "thresh
            "observer_gain", "effort_is", "release_ratio", "release_s"}
 
 
-NODE_RANGED = ("qos_depth", "diagnostics_period_s")  # the node's own ranged parameters
+NODE_RANGED = ("qos_depth", "diagnostics_period_s", "tcp_offset")  # the node's own ranged parameters
 QOS_RELIABILITY = ("best_effort", "reliable")
 LEVEL = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR}
 

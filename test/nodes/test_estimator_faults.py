@@ -64,6 +64,7 @@ BAD = [
     ("wrench_damping", float("inf"), "wrench_damping must be in [0, 10]"),
     ("use_wrench", "x", "use_wrench must be true or false"),
     ("joint_states_topic", 5, "joint_states_topic must be a string"),
+    ("tcp_offset", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0], "tcp_offset must be 6 numbers in [-7, 7]"),
 ]
 
 
