@@ -385,12 +385,20 @@ class EstimatorCore:
         if self.effort_warning:
             self.warn(self.effort_warning)
 
+    @property
+    def detecting(self) -> bool:
+        """Collision detection runs: gate open, an identified model (or forced), and currents that
+        do not look mislabelled (their residual would be another joint's current)."""
+        return self.gate_open and self.collision_enabled and self.labels.warning is None
+
     def _check_labels(self, measured: np.ndarray, predicted: np.ndarray, source: str) -> None:
-        """Warn when the measured currents fit other joints' predictions (estimation/labels.py)."""
+        """Warn when the measured currents fit other joints' predictions (estimation/labels.py);
+        collision detection pauses (the flag is released) while they do."""
         before = self.labels.warning
         self.labels.update(measured, predicted, source)
         if self.labels.warning and before is None:
-            self.warn(self.labels.warning)
+            self.detector.reset()
+            self.warn(self.labels.warning + "; collision detection paused")
 
     def _adopt_rate(self, steps_ns: np.ndarray) -> None:
         """With ``rate_hz: 0``: redesign the acceleration filter for the measured sample rate when
@@ -489,8 +497,7 @@ class EstimatorCore:
         if not _finite(r, tau_ext, F):
             self._fail("residual or wrench", stamp)
             return None
-        flag = (self.detector.update(r, qd, stamp, qdd) if self.gate_open and self.collision_enabled
-                else False)
+        flag = (self.detector.update(r, qd, stamp, qdd) if self.detecting else False)
         self._check_effort(current, pred.current[0], sample.effort_source)
         self._check_labels(current, pred.current[0], sample.effort_source)
         self.samples += 1
@@ -573,7 +580,7 @@ class EstimatorCore:
         det = self.detector
         flags = out.collision
         residual = out.residual
-        if self.gate_open and self.collision_enabled:
+        if self.detecting:
             for k, stamp in enumerate(out.stamps[a:b].tolist(), start=a):
                 flags[k] = det.update(residual[k], qd[k], stamp, qdds[k - a])
         source = residual[a:b] if self.wrench.config.source == "residual" else out.external_torque[a:b]

@@ -473,7 +473,9 @@ class EstimatorNode(Node):
                 "model": self.model_name, "effort_is": self.config.effort_is,
                 "payload_mass": f"{core.adjust.payload_mass:g}",
                 "collision": str(core.detector.active),
-                "collision_detection": "on" if core.collision_enabled else "off",
+                "collision_detection": ("off" if not core.collision_enabled else "on" if
+                                        core.labels.warning is None else
+                                        "paused: currents look mislabelled"),
                 "collision_gate": "open" if self.gate.open else f"closed: {self.gate.reason}",
                 "latency_samples": str(self.config.latency_samples),
                 "wrench_mode": self.config.wrench_mode,

@@ -86,10 +86,13 @@ def test_currents_mislabelled_from_the_first_message_are_flagged(robot, run, per
     d = run
     current = d.current if perm is None else d.current[:, perm]
     warned: list[str] = []
-    core = EstimatorCore(NominalModel(robot), EstimatorConfig(), warn=warned.append)
+    cfg = EstimatorConfig(collision_without_model=True)  # the nominal model is exact here
+    core = EstimatorCore(NominalModel(robot), cfg, warn=warned.append)
+    flags = []
     for k in range(600):
-        core.process(SyncedSample(int(d.stamps[k]), d.q[k], d.qd[k], current[k], "motor_currents",
-                                  None))
+        out = core.process(SyncedSample(int(d.stamps[k]), d.q[k], d.qd[k], current[k],
+                                        "motor_currents", None))
+        flags.append(out is not None and out.collision)
     batch = EstimatorCore(NominalModel(robot), EstimatorConfig(), warn=lambda _: None)
     batch.process_batch(d.stamps, d.q, d.qd, current)
     for status in (core.status(), batch.status()):
@@ -98,3 +101,8 @@ def test_currents_mislabelled_from_the_first_message_are_flagged(robot, run, per
     if perm is not None:
         assert sum("mislabelled" in w for w in warned) == 1  # logged once, kept in the status
         assert f"{robot.joint_names[perm[1]]} -> {robot.joint_names[1]}" in core.status().warnings[0]
+        # the residual of another joint's current is no collision: flagged until the check
+        # decides (one window), then detection pauses
+        assert any(flags[:250]) and not any(flags[260:]) and not core.detector.active
+    else:
+        assert not any(flags)

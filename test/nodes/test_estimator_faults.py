@@ -230,6 +230,8 @@ def test_diagnostics_warn_on_currents_mislabelled_from_the_start(watched) -> Non
     status = report()
     assert status.level == DiagnosticStatus.WARN, status.message
     assert "mislabelled" in status.message and "shoulder_lift_joint" in status.message
+    values = {kv.key: kv.value for kv in status.values}
+    assert values["collision_detection"] == "paused: currents look mislabelled"
     assert any("mislabelled" in w for w in est.warnings)
 
 
