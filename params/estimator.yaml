@@ -1,10 +1,18 @@
 # Parameters of the `estimator` node (ROS 2 params file; `delan replay` reads the same section).
 # ros2 run delan_ros estimator --ros-args --params-file params/estimator.yaml -p model:=model.pt
+# Every number has a physical range (delan_ros/estimation/limits.py, the one table): a value outside
+# it stops the start with one error line (exit 1) and is refused by `ros2 param set` with the reason
+# (`ros2 param describe /estimator NAME` shows the range).
+# A model file that cannot be used (unreadable, NaN / inf weights, trained for another robot than
+# robot / ur_type) is not replaced by another model: the node publishes no estimate and reports
+# ERROR with the reason on /diagnostics until restarted with a usable one.
 estimator:
   ros__parameters:
     model: ""                 # trained model (.pt, delan train) or overlay (.yaml, delan diagnose
                               # --write-overlay); "" or "nominal": the bare nominal model (WARN)
-    robot: ur10e              # robot type (ur3 ... ur30, docs/robots.md) or a params YAML
+    robot: ""                 # robot type (ur3 ... ur30, docs/robots.md) or a params YAML; "": the
+                              # model's robot (as delan replay), ur10e for the nominal model; set and
+                              # different from the model's: refused (ERROR, no estimate)
     ur_type: ""               # the UR driver's name for it; when set, it wins over robot
     # Topics default to CONTRACT section 2 (delan_ros/topics.py) as relative names (joint_states,
     # delan/collision, ...: --ros-args -r __ns:=/ur moves them); override with e.g.
@@ -44,7 +52,8 @@ estimator:
     release_ratio: 0.5        # release below this fraction of the threshold ...
     release_s: 0.05           # ... held this long
     collision_without_model: false  # true: detection with the bare nominal model too (false collisions)
-    effort_check_samples: 250 # samples to decide whether efforts look like the other kind
+    effort_check_samples: 250 # samples to decide whether efforts look like the other kind, and the
+                              # window of the joint-label check (currents fitting other joints)
     latency_samples: 1        # 1: outputs one sample (2 ms) late, with the motor models' rotor term
     # Sensorless tool wrench on delan/wrench (tool0; docs/estimation.md); service ~/zero_wrench
     wrench_mode: wrench       # wrench (force + moment) or force (a point force at tool0, moments 0)
@@ -53,4 +62,4 @@ estimator:
     wrench_moment_test: 11.34 # wrench mode: moments under this chi-square(3) are 0 (a point force)
     # Collision gate: robot_mode_topic, safety_mode_topic (std_msgs/Int32, RTDE codes) and
     # freedrive_topic (std_msgs/Bool) pause detection unless running normally (topics.py defaults)
-    diagnostics_period_s: 1.0 # /diagnostics publishing period
+    diagnostics_period_s: 1.0 # /diagnostics publishing period [s]
