@@ -6,8 +6,9 @@ joint's current. Over each window of ``samples`` the squared error between every
 every predicted joint j is summed (a 6 x 6 table); when some permutation of the joints explains the
 measurements at least ``ratio`` times better than the names do, the currents look mislabelled and
 :attr:`LabelCheck.warning` says which values fit which joints (None again once a window fits by
-name; the estimator pauses collision detection meanwhile). A model that predicts the currents poorly (the bare nominal model) still fits its own joints
-far better than a shoulder's gravity current fits a wrist, so such a model does not trigger it.
+name; the estimator pauses collision detection meanwhile). A model that predicts the currents
+poorly (the bare nominal model) still fits its own joints far better than a shoulder's gravity
+current fits a wrist, so such a model does not trigger it.
 """
 
 from __future__ import annotations
