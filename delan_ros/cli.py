@@ -14,8 +14,8 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from delan_ros.cli_args import (CommandError, bag_frames, bag_topics, existing_path, positive_float,
-                                robot_arg, topic_args)
+from delan_ros.cli_args import (CommandError, bag_frames, bag_topics, estimator_params,
+                                existing_path, positive_float, robot_arg, topic_args)
 from delan_ros.cli_robot import ROBOT_VERBS
 
 
@@ -264,21 +264,25 @@ def _add_replay(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_replay(args: argparse.Namespace) -> int:
-    from delan_ros.estimation.core import EstimatorConfig, load_estimator_params
+    from delan_ros.estimation.core import EstimatorConfig
     from delan_ros.estimation.replay import format_summary, replay
     from delan_ros.estimation.wrench_frame import frames_from_params
     from delan_ros.models.fast import keep_heap_memory
 
     keep_heap_memory()  # a batch program: let glibc keep the batch memory (as the node does)
-    params = load_estimator_params(args.params)
+    params = estimator_params(args.params)
     for key, value in (("effort_is", args.effort_is), ("payload_mass", args.payload_mass),
                        ("payload_com", args.payload_com)):
         if value is not None:
             params[key] = value
-    config = EstimatorConfig.from_params(params)
+    try:
+        config = EstimatorConfig.from_params(params)
+    except (ValueError, TypeError) as error:
+        raise CommandError(f"{args.params or 'params/estimator.yaml'}: {_one_line(error)}") from None
     result = replay(args.bag, args.model, args.out, robot=args.robot, config=config,
                     report_path=args.report, plots=args.plots, with_inputs=not args.outputs_only,
-                    topics=bag_topics(args), frames=frames_from_params(params))
+                    topics=bag_topics(args), frames=frames_from_params(params),
+                    keep_output=False)  # streamed: the memory does not grow with the bag
     print(format_summary(result.report))
     if args.report is not None:
         print(f"report: {args.report}")
@@ -331,11 +335,12 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
 def _run_bench(args: argparse.Namespace) -> int:
     import json
 
+    from delan_ros.data.outputs import check_writable, write_text_atomic
     from delan_ros.models.bench import format_report, run_bench
 
+    check_writable(args.report)  # before the minutes of timing
     report = run_bench(args.models, min_seconds=args.seconds, training=not args.no_training)
-    args.report.parent.mkdir(parents=True, exist_ok=True)
-    args.report.write_text(json.dumps(report, indent=2))
+    write_text_atomic(args.report, json.dumps(report, indent=2))
     print(format_report(report))
     print(f"wrote {args.report}")
     return 0
@@ -394,6 +399,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(error: BaseException) -> str:
+    """The message of ``error`` on one line (YAML and OS errors span several)."""
+    return " ".join(str(error).split()) or type(error).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``delan``."""
     parser = build_parser()
@@ -404,7 +414,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.handler(args))
     except (CommandError, ValueError, FileNotFoundError, OSError) as error:
-        print(f"ERROR: {error}", file=sys.stderr)
+        print(f"ERROR: {_one_line(error)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)

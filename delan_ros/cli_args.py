@@ -46,18 +46,30 @@ def topic_args(parser: argparse.ArgumentParser, params_file: bool = True) -> Non
                             "tf_prefix (the wrench's frame) are read")
 
 
-def bag_topics(args: argparse.Namespace) -> dict[str, str]:
-    from delan_ros.data.topic_map import topic_map
+def estimator_params(path: str | Path | None) -> dict[str, Any]:
+    """The estimator's params file (default params/estimator.yaml); CommandError naming the file
+    when it is not a ROS params YAML."""
+    import yaml
+
     from delan_ros.estimation.core import load_estimator_params
 
-    params = load_estimator_params(args.params) if args.params else None
+    try:
+        return load_estimator_params(path)
+    except (yaml.YAMLError, UnicodeDecodeError, AttributeError, TypeError) as error:
+        what = " ".join(str(error).split()) or type(error).__name__
+        raise CommandError(f"{path}: not a ROS params file ({what})") from None
+
+
+def bag_topics(args: argparse.Namespace) -> dict[str, str]:
+    from delan_ros.data.topic_map import topic_map
+
+    params = estimator_params(args.params) if args.params else None
     return topic_map(params, args.topics, args.namespace)
 
 
 def bag_frames(args: argparse.Namespace) -> Any:
     """How the bags' wrench frame_id is read: ``tcp_offset`` / ``tf_prefix`` of ``--params-file``
     (None without one: the TCP offset is measured from the bag's TCP pose)."""
-    from delan_ros.estimation.core import load_estimator_params
     from delan_ros.estimation.wrench_frame import frames_from_params
 
-    return frames_from_params(load_estimator_params(args.params)) if args.params else None
+    return frames_from_params(estimator_params(args.params)) if args.params else None

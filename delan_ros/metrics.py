@@ -21,7 +21,12 @@ def _pair(measured: np.ndarray, predicted: np.ndarray) -> tuple[np.ndarray, np.n
 def nmse(measured: np.ndarray, predicted: np.ndarray) -> np.ndarray:
     """Per-joint normalised MSE: mean((y - y_hat)^2) / var(y)."""
     y, p = _pair(measured, predicted)
-    return np.mean((y - p) ** 2, axis=0) / np.maximum(y.var(axis=0), _MIN_VARIANCE)
+    return nmse_from(np.mean((y - p) ** 2, axis=0), y.var(axis=0))
+
+
+def nmse_from(mse: np.ndarray, variance: np.ndarray) -> np.ndarray:
+    """NMSE from the per-joint MSE and var(measured) (accumulated over a stream, ``delan replay``)."""
+    return np.asarray(mse) / np.maximum(variance, _MIN_VARIANCE)
 
 
 def r2(measured: np.ndarray, predicted: np.ndarray) -> np.ndarray:

@@ -56,12 +56,35 @@ class Columns:
         self.widths = list(widths)
         self.cols: list[np.ndarray | None] = [None] * len(self.widths)
         self.empty = [0] * len(widths)  # messages without this field
+        self.missing = np.zeros((self.capacity, len(self.widths)), dtype=bool)  # which ones
 
     def _grow(self) -> None:
         self.capacity *= 2
         self.stamps = np.resize(self.stamps, self.capacity)
+        self.missing = np.concatenate([self.missing, np.zeros_like(self.missing)])
         self.cols = [None if c is None else np.concatenate([c, np.full_like(c, np.nan)])
                      for c in self.cols]
+
+    def split(self, k: int) -> "Columns":
+        """Remove the first ``k`` messages and return them as new Columns (a streamed read)."""
+        k = min(max(int(k), 0), self.n)
+        head = Columns(k, self.widths)
+        head.n = k
+        head.stamps[:k] = self.stamps[:k]
+        head.missing[:k] = self.missing[:k]
+        head.cols = [None if c is None else c[:k].copy() for c in self.cols]
+        head.empty = [int(x) for x in head.missing[:k].sum(axis=0)]
+        rest = self.n - k
+        self.stamps[:rest] = self.stamps[k:self.n]
+        self.missing[:rest] = self.missing[k:self.n]
+        self.missing[rest:] = False
+        for c in self.cols:
+            if c is not None:
+                c[:rest] = c[k:self.n]
+                c[rest:] = np.nan
+        self.n = rest
+        self.empty = [int(x) for x in self.missing[:rest].sum(axis=0)]
+        return head
 
     def append(self, stamp: int, values: Sequence[np.ndarray | Sequence[float] | None]) -> None:
         if self.n == self.capacity:
@@ -71,6 +94,7 @@ class Columns:
         for k, v in enumerate(values):
             if v is None:
                 self.empty[k] += 1
+                self.missing[i, k] = True
                 continue
             col = self.cols[k]
             if col is None:

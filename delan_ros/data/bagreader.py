@@ -107,49 +107,162 @@ def read_bag(path: str | Path, robot: str | Path | None = None, *, require_curre
         RecordingError: missing topics, wrong joint names, bad stamps, NaN/inf, truncated file.
     """
     path = Path(path)
+    expected = _robot_joint_names(robot)
+    reader = _open_reader(path)
+    try:
+        name_of, wanted, columns, decoders = _plan(reader, path, expected, topics, extras, kinematics)
+        frame_ids: dict[str, list[str]] = {}
+        for topic, conn, stamp, values in _decoded(reader, path, wanted, decoders, frame_ids):
+            col = columns.get(topic)
+            if col is None:  # an extra: width known from its first message
+                width = len(decoders[topic].names or ())
+                col = columns[topic] = Columns(getattr(conn, "msgcount", 0) or 1024,
+                                                (width, width, width))
+            col.append(stamp, values)
+    finally:
+        reader.close()
+    return _recording(path, wanted, columns, decoders, expected, require_current, name_of,
+                      read_bag_metadata(path), frame_ids)
+
+
+def read_bag_chunks(path: str | Path, robot: str | Path | None = None, *, chunk: int = 32768,
+                    require_current: bool = True, topics: Mapping[str, str] | None = None
+                    ) -> Iterator[Recording]:
+    """:func:`read_bag` in consecutive pieces of about ``chunk`` /joint_states samples, read as the
+    bag streams by: the memory is bounded by ``chunk``, not by the bag's length (``delan replay``).
+
+    The same decoding and alignment as :func:`read_bag` (without the ``/rtde/*`` extras and the
+    TCP pose / twist): every piece holds, of the other topics, the messages that enclose its
+    samples, so the pieces put together are the recording :func:`read_bag` returns (with one
+    exception: samples before the other streams begin are trimmed only in the first piece, after
+    they end only in the last).
+    """
+    path = Path(path)
+    expected = _robot_joint_names(robot)
+    chunk = max(int(chunk), 2)
+    metadata = read_bag_metadata(path)
+    reader = _open_reader(path)
+    try:
+        name_of, wanted, columns, decoders = _plan(reader, path, expected, topics, False, False)
+        js_topic = name_of[T.JOINT_STATES]
+        js = columns[js_topic] = Columns(chunk + 1, columns[js_topic].widths)
+        for topic, col in columns.items():
+            if topic != js_topic:
+                columns[topic] = Columns(1024, col.widths)
+        # topics that have messages: the samples wait for their enclosing messages
+        others = [t for t, (_, conn) in wanted.items()
+                  if t != js_topic and (getattr(conn, "msgcount", 1) or 0) > 0]
+        frame_ids: dict[str, list[str]] = {}
+        last_stamp: int | None = None
+        for topic, _conn, stamp, values in _decoded(reader, path, wanted, decoders, frame_ids):
+            columns[topic].append(stamp, values)
+            if js.n < chunk:
+                continue
+            limit = min((int(columns[t].stamps[columns[t].n - 1]) if columns[t].n else -1
+                         for t in others), default=int(js.stamps[js.n - 1]))
+            k = int(np.searchsorted(js.stamps[:js.n], limit, side="right"))
+            if k < chunk and js.n < 4 * chunk:  # another topic lags behind: wait for it a while
+                continue
+            k = max(k, chunk)
+            piece = _piece(columns, js_topic, others, k)
+            last_stamp = _check_continues(path, js_topic, piece[js_topic], last_stamp)
+            yield _recording(path, wanted, piece, decoders, expected, require_current, name_of,
+                             metadata, frame_ids)
+        k = js.n
+        if last_stamp is not None:  # samples after the other streams end are trimmed (read_bag)
+            limit = min((int(columns[t].stamps[columns[t].n - 1]) for t in others
+                         if columns[t].n), default=None)
+            if limit is not None:
+                k = int(np.searchsorted(js.stamps[:js.n], limit, side="right"))
+        if k or last_stamp is None:
+            piece = _piece(columns, js_topic, others, k)
+            _check_continues(path, js_topic, piece[js_topic], last_stamp)
+            yield _recording(path, wanted, piece, decoders, expected, require_current, name_of,
+                             metadata, frame_ids)
+    finally:
+        reader.close()
+
+
+def _piece(columns: dict[str, Columns], js_topic: str, others: list[str], k: int
+           ) -> dict[str, Columns]:
+    """Split off the first ``k`` /joint_states messages and, of the other topics, copies of the
+    messages that enclose them; the messages no later sample needs are dropped."""
+    piece = {js_topic: columns[js_topic].split(k)}
+    end = int(piece[js_topic].stamps[k - 1]) if k else None
+    for topic, col in columns.items():
+        if topic == js_topic:
+            continue
+        n = col.n
+        if end is None or topic not in others:
+            piece[topic] = col.split(n)
+            continue
+        keep_from = max(int(np.searchsorted(col.stamps[:n], end, side="right")) - 1, 0)
+        head = col.split(n)  # all of it for this piece ...
+        piece[topic] = head
+        for i in range(keep_from, n):  # ... and, for the next, from the last one at or before end
+            col.append(int(head.stamps[i]), [None if head.missing[i, f] or c is None else c[i]
+                                             for f, c in enumerate(head.cols)])
+    return piece
+
+
+def _check_continues(path: Path, topic: str, col: Columns, last: int | None) -> int | None:
+    """The first stamp of a piece must follow the last of the previous one (as check_stamps)."""
+    if col.n and last is not None and int(col.stamps[0]) <= last:
+        kind = "duplicate" if int(col.stamps[0]) == last else "non-monotonic"
+        raise RecordingError(f"{path}: {kind} header stamps on {topic} ({last} -> "
+                             f"{int(col.stamps[0])} ns)")
+    return int(col.stamps[col.n - 1]) if col.n else last
+
+
+def _plan(reader: Any, path: Path, expected: tuple[str, ...], topics: Mapping[str, str] | None,
+          extras: bool, kinematics: bool) -> tuple[dict[str, str], dict[str, tuple[str, Any]],
+                                                   dict[str, Columns],
+                                                   dict[str, cdr.JointStateDecoder]]:
+    """Which connections to read, as which role, into which columns, with which decoders."""
     remap = dict(topics or {})
     name_of = {t: remap.get(t, t) for t in T.INPUT_TOPICS}
     role_of = {v: k for k, v in name_of.items()}
-    expected = _robot_joint_names(robot)
     dof = len(expected)
-    reader = _open_reader(path)
-    try:
-        by_topic = {c.topic: c for c in reader.connections}
-        if name_of[T.JOINT_STATES] not in by_topic:
-            raise RecordingError(f"{path}: required topic {name_of[T.JOINT_STATES]} is missing "
-                                 f"(topics: {sorted(by_topic) or 'none'})")
-        wanted: dict[str, tuple[str, Any]] = {}
-        for topic, conn in by_topic.items():
-            role = role_of.get(topic)
-            extra = T.extra_name(topic)
-            if role is not None and not kinematics and role in (T.TCP_POSE, T.TCP_TWIST):
-                continue
-            if role is not None:
-                want_type = T.MSG_TYPES[role]
-                if conn.msgtype != want_type:
-                    raise RecordingError(f"{path}: topic {topic} has type {conn.msgtype}, "
-                                         f"expected {want_type}")
-                wanted[topic] = (role, conn)
-            elif extras and extra is not None and conn.msgtype == "sensor_msgs/msg/JointState":
-                wanted[topic] = ("extra:" + extra, conn)
-        columns: dict[str, Columns] = {}
-        decoders: dict[str, cdr.JointStateDecoder] = {}
-        for topic, (role, conn) in wanted.items():
-            count = getattr(conn, "msgcount", 0) or 1024
-            if conn.msgtype == "sensor_msgs/msg/JointState":
-                extra_role = role.startswith("extra:")
-                decoders[topic] = cdr.JointStateDecoder(
-                    topic, None if extra_role else _matcher(topic, expected))
-                if not extra_role:  # an extra's width is known from its first message
-                    columns[topic] = Columns(count, (dof, dof, dof))
-            else:
-                columns[topic] = Columns(count, (cdr.FIXED_WIDTH[conn.msgtype],))
-        frame_ids = _stream(reader, path, wanted, columns, decoders)
-    finally:
-        reader.close()
+    by_topic = {c.topic: c for c in reader.connections}
+    if name_of[T.JOINT_STATES] not in by_topic:
+        raise RecordingError(f"{path}: required topic {name_of[T.JOINT_STATES]} is missing "
+                             f"(topics: {sorted(by_topic) or 'none'})")
+    wanted: dict[str, tuple[str, Any]] = {}
+    for topic, conn in by_topic.items():
+        role = role_of.get(topic)
+        extra = T.extra_name(topic)
+        if role is not None and not kinematics and role in (T.TCP_POSE, T.TCP_TWIST):
+            continue
+        if role is not None:
+            want_type = T.MSG_TYPES[role]
+            if conn.msgtype != want_type:
+                raise RecordingError(f"{path}: topic {topic} has type {conn.msgtype}, "
+                                     f"expected {want_type}")
+            wanted[topic] = (role, conn)
+        elif extras and extra is not None and conn.msgtype == "sensor_msgs/msg/JointState":
+            wanted[topic] = ("extra:" + extra, conn)
+    columns: dict[str, Columns] = {}
+    decoders: dict[str, cdr.JointStateDecoder] = {}
+    for topic, (role, conn) in wanted.items():
+        count = getattr(conn, "msgcount", 0) or 1024
+        if conn.msgtype == "sensor_msgs/msg/JointState":
+            extra_role = role.startswith("extra:")
+            decoders[topic] = cdr.JointStateDecoder(
+                topic, None if extra_role else _matcher(topic, expected))
+            if not extra_role:  # an extra's width is known from its first message
+                columns[topic] = Columns(count, (dof, dof, dof))
+        else:
+            columns[topic] = Columns(count, (cdr.FIXED_WIDTH[conn.msgtype],))
+    return name_of, wanted, columns, decoders
+
+
+def _recording(path: Path, wanted: dict[str, tuple[str, Any]], columns: dict[str, Columns],
+               decoders: dict[str, cdr.JointStateDecoder], expected: tuple[str, ...],
+               require_current: bool, name_of: dict[str, str], metadata: dict[str, str],
+               frame_ids: dict[str, list[str]]) -> Recording:
     rec = assemble(path, wanted, columns, decoders, expected, require_current, name_of)
-    rec.bag_metadata = read_bag_metadata(path)
-    rec.meta["frame_ids"] = {wanted[t][0]: ids for t, ids in frame_ids.items()}
+    rec.bag_metadata = metadata
+    rec.meta["frame_ids"] = {wanted[t][0]: list(ids) for t, ids in frame_ids.items()}
     names = decoders[name_of[T.JOINT_STATES]].names
     rec.meta["tf_prefix"] = (joint_prefix(names, expected) or "") if names else ""
     return rec
@@ -161,13 +274,13 @@ def _matcher(topic: str, expected: tuple[str, ...]) -> Callable[[tuple[str, ...]
     return match
 
 
-def _stream(reader: Any, path: Path, wanted: dict[str, tuple[str, Any]],
-            columns: dict[str, Columns], decoders: dict[str, cdr.JointStateDecoder]
-            ) -> dict[str, list[str]]:
-    """Decode the messages into ``columns``; returns the header.frame_ids seen on each topic of a
-    fixed layout (wrench, poses, twists), in order of appearance."""
+def _decoded(reader: Any, path: Path, wanted: dict[str, tuple[str, Any]],
+             decoders: dict[str, cdr.JointStateDecoder], frame_ids: dict[str, list[str]]
+             ) -> Iterator[tuple[str, Any, int, tuple]]:
+    """Decode the messages in bag order: (topic, connection, header stamp, values); JointState
+    values are (position, velocity, effort), fixed layouts (values,). ``frame_ids`` collects the
+    header.frame_ids seen on each topic of a fixed layout (wrench, poses, twists), in order."""
     store = None
-    frame_ids: dict[str, list[str]] = {}
     heads: dict[str, bytes] = {}  # topic -> frame_id length and bytes of its first message
     conns = [c for _, c in wanted.values()]
     for conn, _log_ns, raw in _messages(reader, path, conns):
@@ -186,16 +299,10 @@ def _stream(reader: Any, path: Path, wanted: dict[str, tuple[str, Any]],
             decoder = decoders.get(topic)
             if decoder is not None:
                 stamp, position, velocity, effort = decoder.decode(raw)
-                col = columns.get(topic)
-                if col is None:  # an extra: width known from the first message
-                    width = len(decoder.names or ())
-                    col = columns[topic] = Columns(getattr(conn, "msgcount", 0) or 1024,
-                                                    (width, width, width))
-                col.append(stamp, (position, velocity, effort))
+                item: tuple = (topic, conn, stamp, (position, velocity, effort))
             else:
-                col = columns[topic]
-                stamp, values = cdr.decode_fixed(raw, col.widths[0])
-                col.append(stamp, (values,))
+                stamp, values = cdr.decode_fixed(raw, cdr.FIXED_WIDTH[conn.msgtype])
+                item = (topic, conn, stamp, (values,))
                 head = heads.get(topic)
                 if head is None or not raw.startswith(head, 12):  # a frame_id not seen first
                     frame = cdr.header_frame_id(raw)
@@ -209,7 +316,7 @@ def _stream(reader: Any, path: Path, wanted: dict[str, tuple[str, Any]],
                 raise RecordingError(f"{path}: {error}") from None
             raise RecordingError(f"{path}: corrupt {conn.msgtype} message on {topic} "
                                  f"({error})") from None
-    return frame_ids
+        yield item
 
 
 def iter_messages(path: str | Path, topics: Sequence[str] | None = None

@@ -12,9 +12,7 @@ existing bag.
 from __future__ import annotations
 
 import logging
-import os
 import shutil
-import tempfile
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Mapping, Sequence
@@ -25,6 +23,7 @@ from delan_ros import topics as T
 from delan_ros.data import cdr
 from delan_ros.data.bagstorage import McapStorage, RosbagsStorage
 from delan_ros.data.msgdefs import MSGDEFS
+from delan_ros.data.outputs import check_writable, is_stream, publish, temporary_folder
 from delan_ros.data.recording import Recording
 from delan_ros.data.streams import (Stream, joint_state_stream, pose_stream, twist_stream,
                                     wrench_stream)
@@ -65,17 +64,17 @@ class BagWriter:
                  compress: bool = False, fast: bool = True,
                  metadata: Mapping[str, str] | None = None) -> None:
         self.path = Path(path)
-        self.bare = self.path.suffix == ".mcap"
+        self.bare = self.path.suffix == ".mcap" or is_stream(self.path)  # a stream holds one file
         if storage not in STORAGES:
             raise ValueError(f"unknown bag storage '{storage}': expected one of {', '.join(STORAGES)}")
         if self.bare and storage != "mcap":
             raise ValueError(f"{self.path}: a .mcap file must use mcap storage, not {storage}")
         if self.path.exists() and not overwrite:
             raise FileExistsError(f"{self.path} exists already (overwrite=False)")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         self.metadata: dict[str, str] = dict(metadata or {})
         _check_metadata(self.metadata)
-        self._tmp = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.", dir=self.path.parent))
+        check_writable(self.path)
+        self._tmp = temporary_folder(self.path)
         self._connections: dict[str, Any] = {}
         self.count = 0
         self.fast = fast
@@ -340,14 +339,7 @@ class BagWriter:
         self._closed = True
         try:
             self._storage.close(self.metadata)
-            if self.bare:
-                os.replace(self._produced, self.path)
-            else:
-                if self.path.is_dir():
-                    shutil.rmtree(self.path)
-                elif self.path.exists():
-                    self.path.unlink()
-                os.replace(self._inner, self.path)
+            publish(self._produced if self.bare else self._inner, self.path)
         finally:
             shutil.rmtree(self._tmp, ignore_errors=True)
         log.info("wrote %d messages to %s", self.count, self.path)

@@ -221,7 +221,7 @@ def load_recordings(paths: Sequence[str | Path], robot: str | Path,
                     frames: WrenchFrames | None = None) -> list[Recording]:
     """Recordings from bags (read_bag; ``topics``: its remapping; the wrench brought into tool0 by
     its frame_id with ``frames``, :func:`~delan_ros.data.bag_wrench.wrench_in_tool0`) or CSV logs
-    of shared/data (import_csv, report logged)."""
+    of shared/data (import_csv; its report logged, as a warning when rows were dropped)."""
     from delan_ros.data.bag_wrench import wrench_in_tool0
     from delan_ros.data.bags import read_bag
     from delan_ros.data.importers import import_csv
@@ -232,7 +232,10 @@ def load_recordings(paths: Sequence[str | Path], robot: str | Path,
         path = Path(path)
         if path.suffix == ".csv":
             rec, report = import_csv(path, robot)
-            log.info("%s", report.summary())
+            if report.dropped_count:  # said as `delan import` says it (the same summary)
+                log.warning("WARNING: %s", report.summary())
+            else:
+                log.info("%s", report.summary())
         else:
             rec = read_bag(path, robot, topics=topics)
         warning = check_recording_robot(rec, robot, path)  # raises on a recorded other robot

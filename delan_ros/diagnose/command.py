@@ -28,10 +28,10 @@ def diagnose_data(data: DiagnoseData, robot: str, *, report: str | Path | None =
     Returns:
         (diagnosis, report dict). The markdown summary goes next to the report (``.md``).
     """
-    from delan_ros.data.outputs import check_writable
+    from delan_ros.data.outputs import check_writable, markdown_beside, write_text_atomic
 
     start = time.perf_counter()
-    check_writable(report, overlay_out)  # before the work: no report / plots without the overlay
+    check_writable(report, overlay_out, markdown_beside(report) if report is not None else None)  # before the work: no report / plots without the overlay
     check_writable(plots, folder=True)
     robot_model = load_robot(robot)
     base = load_overlay(extends, robot_model.name) if extends else {}
@@ -52,7 +52,9 @@ def diagnose_data(data: DiagnoseData, robot: str, *, report: str | Path | None =
     out["seconds"] = round(time.perf_counter() - start, 3)
     if report is not None:
         write_report(report, out)
-        Path(report).with_suffix(".md").write_text(markdown_summary(out), encoding="utf-8")
+        markdown = markdown_beside(report)  # none beside a stream (/dev/null, a FIFO, -)
+        if markdown is not None:
+            write_text_atomic(markdown, markdown_summary(out))
     if plots is not None:
         from delan_ros.diagnose.plots import write_plots
 

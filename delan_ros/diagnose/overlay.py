@@ -16,6 +16,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from delan_ros.data.outputs import write_text_atomic
 from delan_ros.sim.effects import EFFECTS, effects_to_jsonable, validate_effects
 
 HEADER = ("# delan_ros params overlay: nominal model of params/{robot}.yaml + the effects below\n"
@@ -68,10 +69,6 @@ def write_overlay(path: str | Path, robot: str, effects: Mapping[str, Mapping[st
     doc: dict[str, Any] = {"robot": robot, "effects": _rounded(effects_to_jsonable(effects))}
     if provenance:
         doc["diagnose"] = dict(provenance)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as stream:
-        stream.write(HEADER.format(robot=robot))
-        yaml.safe_dump(doc, stream, sort_keys=False, default_flow_style=None, width=110)
-    tmp.replace(path)
-    return path
+    text = HEADER.format(robot=robot) + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None,
+                                                       width=110)
+    return write_text_atomic(path, text)

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from delan_ros.data.outputs import save_figure
 from delan_ros.diagnose.residuals import binned
 from delan_ros.diagnose.results import Diagnosis
 from delan_ros.metrics import nmse
@@ -122,6 +123,6 @@ def write_plots(dg: Diagnosis, folder: str | Path, dpi: int = 80) -> list[Path]:
 
 
 def _save(fig, path: Path, dpi: int, plt) -> Path:
-    fig.savefig(path, dpi=dpi)
+    save_figure(fig, path, dpi=dpi)
     plt.close(fig)
     return path

@@ -8,6 +8,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from delan_ros.data.outputs import write_text_atomic
 from delan_ros.diagnose.residuals import residual_summary
 from delan_ros.diagnose.results import Diagnosis
 from delan_ros.metrics import nmse
@@ -109,12 +110,7 @@ def report_dict(dg: Diagnosis, *, tau_rb: np.ndarray | None = None,
 
 def write_report(path: str | Path, report: Mapping[str, Any]) -> Path:
     """Write the report JSON (atomically)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_text_atomic(path, json.dumps(report, indent=2) + "\n")
 
 
 def _fmt(values: Any, digits: int = 3) -> str:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from delan_ros.data.outputs import save_figure
 from delan_ros.estimation.core import BatchOutput
 from delan_ros.training.evaluation import plot_currents
 
@@ -32,6 +33,6 @@ def plot_replay(out: BatchOutput, folder: Path) -> list[Path]:
     axes[-1].set_xlabel("t [s]")
     fig.tight_layout()
     paths.append(folder / "external_torque.png")
-    fig.savefig(paths[-1], dpi=90)
+    save_figure(fig, paths[-1], dpi=90)
     plt.close(fig)
     return paths

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from delan_ros.data.outputs import write_text_atomic
 from delan_ros.excite import outputs as O
 from delan_ros.excite.design import (ExciteConfig, base_top, check_path, design,
                                      report_condition)
@@ -90,7 +91,7 @@ def run_excite(robot: str, out: str | Path, config: ExciteConfig, *,
         "plot": O.PLOT_FILE, "segments": pieces,
         "config": {k: v for k, v in asdict(config).items()},
     }
-    (out / O.SUMMARY_FILE).write_text(json.dumps(summary, indent=1) + "\n", encoding="utf-8")
+    write_text_atomic(out / O.SUMMARY_FILE, json.dumps(summary, indent=1) + "\n")
     return summary
 
 

@@ -16,6 +16,8 @@ from typing import Sequence
 import numpy as np
 import yaml
 
+from delan_ros.data.outputs import save_figure, write_text_atomic
+
 SCRIPT_FILE = "excite.script"
 TRAJECTORY_FILE = "excite_trajectory.yaml"
 SUMMARY_FILE = "excite_summary.json"
@@ -47,7 +49,7 @@ def write_urscript(path: Path, q: np.ndarray, rate_hz: float, *, title: str) -> 
     lines += [f"  s({_vec(row)})" for row in q]
     lines += ["  stopj(2.0)", "  textmsg(\"delan excite: done\")", "end", "delan_excite()", ""]
     text = "\n".join(lines)
-    path.write_text(text, encoding="utf-8")
+    write_text_atomic(path, text)
     return len(text.encode())
 
 
@@ -101,7 +103,7 @@ def write_joint_trajectory(path: Path, joint_names: Sequence[str], t: np.ndarray
         lines += [f"- positions: {_vec(q[k], 7)}", f"  velocities: {_vec(qd[k], 7)}",
                   f"  accelerations: {_vec(qdd[k], 7)}",
                   f"  time_from_start: {{sec: {sec}, nanosec: {nanosec}}}"]
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    write_text_atomic(path, "\n".join(lines) + "\n")
 
 
 def read_joint_trajectory(path: str | Path) -> tuple[list[str], np.ndarray, np.ndarray, np.ndarray,
@@ -172,5 +174,5 @@ def plot_joints(path: Path, t: np.ndarray, q: np.ndarray, qd: np.ndarray, ranges
     axes[0, 1].set_title("joint speeds (limits dashed)")
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    save_figure(fig, path, dpi=90)
     plt.close(fig)

@@ -8,6 +8,7 @@ from typing import Any, Sequence
 
 import torch
 
+from delan_ros.data.outputs import staged
 from delan_ros.models.registry import MODEL_VERSION, get_spec
 from delan_ros.models.trained import TrainedModel
 from delan_ros.models.zoo import ModelConfig, Normalisation, ZooModel
@@ -36,10 +37,8 @@ def save_model(path: str | Path, model: TrainedModel, *, gear_ratio: Sequence[fl
         "state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
     }
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    torch.save(payload, tmp)
-    tmp.replace(path)
+    with staged(path) as tmp:
+        torch.save(payload, tmp)
     return path
 
 

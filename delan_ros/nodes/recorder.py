@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 
 from delan_ros import __version__
 from delan_ros import topics as T
+from delan_ros.data.outputs import write_text_atomic
 from delan_ros.nodes.spin import declare_parameters, events_executor, spin_node
 from delan_ros.robot.params import load_robot_params
 
@@ -159,7 +160,7 @@ class RecorderNode(Node):
         summary = {"total_messages": self.total, "rejected": self.errors, "files": written}
         self.output_dir.mkdir(parents=True, exist_ok=True)
         path = self.output_dir / f"{self.prefix}_summary.json"
-        path.write_text(json.dumps(summary, indent=2) + "\n")
+        write_text_atomic(path, json.dumps(summary, indent=2) + "\n")
         self.summary = summary
         for f in written:
             span = ((f["last_stamp_ns"] - f["first_stamp_ns"]) * 1e-9

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
+
+from delan_ros.data.outputs import write_text_atomic
 
 PACKAGE = Path(__file__).resolve().parents[1]
 # what a cell computes is its configuration (the cell dict) run by cells.py / data.py and the core;
@@ -68,7 +69,5 @@ class ResultCache:
 
     def put(self, cell: dict[str, Any], result: dict[str, Any]) -> None:
         path = self.dir / f"{self.key(cell)}.json"
-        tmp = path.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps({"cell": cell, "version": self.version, "result": result}),
-                       encoding="utf-8")
-        os.replace(tmp, path)
+        write_text_atomic(path, json.dumps({"cell": cell, "version": self.version,
+                                            "result": result}))

@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from delan_ros.data.outputs import save_figure
+
 VARIANT_LABEL = {"ours": "as delan_ros ships it", "paper": "as the paper describes it"}
 MODELS = ("ffnn", "delan", "delan-ffnn", "lnn", "smm-c", "delan-motor", "delan-jf", "delan-kf",
           "delan-mjf", "delan-mkf")
@@ -31,7 +33,7 @@ def _save(plt, fig, title: str, path: Path) -> Path:
     """Title, lay out, write the PNG and free the figure."""
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 

@@ -6,6 +6,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from delan_ros.data.outputs import write_text_atomic
+
 RESULT_KEYS = ("table2", "fig5", "fig6", "fig7", "fig8", "table4", "fig9", "table5", "inference")
 
 
@@ -39,7 +41,7 @@ def public(summary: dict[str, Any]) -> dict[str, Any]:
 def write_json(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[str, Any]) -> None:
     doc = {k: public(summaries[k]) for k in RESULT_KEYS if k in summaries}
     doc["meta"] = meta
-    path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
+    write_text_atomic(path, json.dumps(doc, indent=1) + "\n")
 
 
 def write_markdown(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[str, Any],
@@ -69,4 +71,4 @@ def write_markdown(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[
         figs = [p.name for p in figures if p.stem.startswith(key) or p.stem.endswith(key)
                 or (key == "table5" and p.stem.startswith("fig10"))]
         out += [""] + [f"![{f}]({f})" for f in figs] + ["", markdown_table(s["rows"])]
-    path.write_text("\n".join(out) + "\n", encoding="utf-8")
+    write_text_atomic(path, "\n".join(out) + "\n")

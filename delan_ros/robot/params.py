@@ -102,8 +102,21 @@ def load_robot_params(robot: str | Path) -> RobotParams:
             raise ValueError(f"unknown robot '{robot}': expected one of {', '.join(KNOWN_ROBOTS)} "
                              "or a path to a parameter YAML")
         path = params_path(str(robot))
-    with open(path, encoding="utf-8") as stream:
-        raw = yaml.safe_load(stream)
+    try:
+        with open(path, encoding="utf-8") as stream:
+            raw = yaml.safe_load(stream)
+    except (yaml.YAMLError, UnicodeDecodeError) as error:
+        raise ValueError(f"{path}: not a robot parameter YAML ({_one_line(error)})") from None
     if not isinstance(raw, dict):
         raise ValueError(f"{path}: not a robot parameter mapping")
-    return params_from_dict(raw)
+    try:
+        return params_from_dict(raw)
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
+    except (KeyError, TypeError, AttributeError, IndexError) as error:  # a field of the wrong shape
+        raise ValueError(f"{path}: robot parameters: bad or missing field "
+                         f"({type(error).__name__}: {error})") from None
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join(str(error).split())

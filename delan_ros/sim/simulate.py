@@ -19,6 +19,7 @@ from typing import Any, Iterable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from delan_ros.data.outputs import write_text_atomic
 from delan_ros.data.recording import Recording
 from delan_ros.robot.model import RobotModel, load_robot
 from delan_ros.sim.effects import apply_effects, effects_to_jsonable, validate_effects
@@ -207,7 +208,6 @@ def simulate(config: SimConfig, out_dir: str | Path, *, fmt: str = "mcap",
         entries.append(truth)
         paths.append(path)
     document = sim.truth(entries)
-    (out / TRUTH_FILE).write_text(json.dumps(document, indent=1, sort_keys=True) + "\n",
-                                  encoding="utf-8")
+    write_text_atomic(out / TRUTH_FILE, json.dumps(document, indent=1, sort_keys=True) + "\n")
     LOG.info("wrote %d recordings and %s to %s", len(paths), TRUTH_FILE, out)
     return paths

@@ -9,6 +9,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from delan_ros.training.config import TrainConfig
+from delan_ros.training.excitation import check_excitation
 from delan_ros.training.evaluation import (EvalResult, current_metrics, markdown_table,
                                            plot_currents, predict_dataset, write_report)
 
@@ -28,7 +29,12 @@ def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainC
     robot_model = load_robot(robot)
     ds = load_dataset(list(bags), robot_model.name, resample_hz=resample_hz, topics=topics,
                       frames=frames)
+    warning = check_excitation(ds.q, ds.qd, robot_model.joint_names)  # raises on a still arm
+    if warning:
+        log.warning("WARNING: %s", warning)
     result = train_model(ds, config, robot_model)
+    if warning:  # the model file carries it
+        result.metrics.setdefault("warnings", []).append(warning)
     p = robot_model.params
     save_model(out, result.model, gear_ratio=p.gear_ratio, max_torque=p.max_torque,
                drive_gain=p.drive_gain)
@@ -39,7 +45,8 @@ def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainC
             f"validation) in {m['prior_seconds'] + m['train_seconds']:.0f} s, {m['epochs']} epochs, "
             f"{m['samples_per_second']:.0f} samples/s\n"
             f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
-            + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}")
+            + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}"
+            + "".join(f"\nWARNING: {w}" for w in m.get("warnings", [])))
     return result, text
 
 

@@ -10,6 +10,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from delan_ros.data.datasets import Dataset
+from delan_ros.data.outputs import save_figure, write_text_atomic
 from delan_ros.metrics import nmse, rmse
 from delan_ros.models.motor import motor_acceleration
 
@@ -104,9 +105,7 @@ def write_report(path: Path, result: EvalResult, extra: dict[str, Any] | None = 
     """The evaluation JSON (CONTRACT section 4: nmse, r2, r2_mean, plus rmse and metadata)."""
     data = result.to_dict()
     data.update(extra or {})
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(data, indent=2))
+    write_text_atomic(path, json.dumps(data, indent=2))
 
 
 def plot_currents(path: Path, t: np.ndarray, measured: np.ndarray, predicted: np.ndarray, *,
@@ -128,8 +127,6 @@ def plot_currents(path: Path, t: np.ndarray, measured: np.ndarray, predicted: np
     np.atleast_1d(axes)[-1].set_xlabel("time [s]")
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    path = save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
