@@ -125,6 +125,11 @@ def read_bag(path: str | Path, robot: str | Path | None = None, *, require_curre
                       read_bag_metadata(path), frame_ids)
 
 
+#: how many pieces of /joint_states :func:`read_bag_chunks` holds while another topic has not yet
+#: reached them (a bag whose topics are written far apart in bag time); then a piece goes anyway
+LAG_CHUNKS = 16
+
+
 def read_bag_chunks(path: str | Path, robot: str | Path | None = None, *, chunk: int = 32768,
                     require_current: bool = True, topics: Mapping[str, str] | None = None
                     ) -> Iterator[Recording]:
@@ -134,8 +139,8 @@ def read_bag_chunks(path: str | Path, robot: str | Path | None = None, *, chunk:
     The same decoding and alignment as :func:`read_bag` (without the ``/rtde/*`` extras and the
     TCP pose / twist): every piece holds, of the other topics, the messages that enclose its
     samples, so the pieces put together are the recording :func:`read_bag` returns (with one
-    exception: samples before the other streams begin are trimmed only in the first piece, after
-    they end only in the last).
+    exception: a topic that lags more than :data:`LAG_CHUNKS` pieces behind /joint_states in bag
+    time).
     """
     path = Path(path)
     expected = _robot_joint_names(robot)
@@ -145,7 +150,8 @@ def read_bag_chunks(path: str | Path, robot: str | Path | None = None, *, chunk:
     try:
         name_of, wanted, columns, decoders = _plan(reader, path, expected, topics, False, False)
         js_topic = name_of[T.JOINT_STATES]
-        js = columns[js_topic] = Columns(chunk + 1, columns[js_topic].widths)
+        js = columns[js_topic] = Columns(min(chunk, columns[js_topic].capacity) + 1,
+                                         columns[js_topic].widths)
         for topic, col in columns.items():
             if topic != js_topic:
                 columns[topic] = Columns(1024, col.widths)
@@ -158,10 +164,17 @@ def read_bag_chunks(path: str | Path, robot: str | Path | None = None, *, chunk:
             columns[topic].append(stamp, values)
             if js.n < chunk:
                 continue
+            if last_stamp is None:  # samples before another stream begins are trimmed (read_bag)
+                begin = max((int(columns[t].stamps[0]) for t in others if columns[t].n),
+                            default=None)
+                if begin is not None:
+                    js.split(int(np.searchsorted(js.stamps[:js.n], begin, side="left")))
+                    if js.n < chunk:
+                        continue
             limit = min((int(columns[t].stamps[columns[t].n - 1]) if columns[t].n else -1
                          for t in others), default=int(js.stamps[js.n - 1]))
             k = int(np.searchsorted(js.stamps[:js.n], limit, side="right"))
-            if k < chunk and js.n < 4 * chunk:  # another topic lags behind: wait for it a while
+            if k < chunk and js.n < LAG_CHUNKS * chunk:  # another topic lags behind: wait
                 continue
             k = max(k, chunk)
             piece = _piece(columns, js_topic, others, k)
