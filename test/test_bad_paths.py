@@ -41,6 +41,8 @@ WRITERS = {
                         "--report", "TARGET"],
     "replay --out": ["replay", "BAG", "--model", "nominal", "--out", "TARGET"],
     "evaluate --report": ["evaluate", str(MODEL), "BAG", "--report", "TARGET"],
+    "train --out": ["train", "BAG", "--model", "ffnn", "--robot", "ur10e", "--out", "TARGET",
+                    "--epochs", "1", "--prior-steps", "0", "--no-progress"],
 }
 
 
@@ -66,9 +68,10 @@ def _leftovers(folder: Path, name: str) -> list[Path]:
         (f".{name}", Path(name).stem)))
 
 
-#: (verb, target kind); ``evaluate`` already wrote straight into a device or a FIFO
+#: (verb, target kind); ``evaluate`` already wrote straight into a device or a FIFO, ``train``:
+#: its folder is refused before the training
 TARGETS = [(verb, kind) for kind in ("char_device", "fifo", "folder") for verb in WRITERS
-           if not (verb.startswith("evaluate") and kind != "folder")]
+           if not (verb.split()[0] in ("evaluate", "train") and kind != "folder")]
 
 
 @pytest.mark.parametrize("verb,kind", TARGETS, ids=[f"{k}-{v}" for v, k in TARGETS])

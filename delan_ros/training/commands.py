@@ -22,10 +22,12 @@ def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainC
     """Load bags / CSV logs, train, save the model file; returns (TrainResult, summary text).
     ``topics`` / ``frames``: the bags' input topics and wrench frames (:func:`evaluate_files`)."""
     from delan_ros.data.datasets import load_dataset
+    from delan_ros.data.outputs import check_writable
     from delan_ros.robot import load_robot
     from delan_ros.models.modelfile import save_model
     from delan_ros.training.trainer import train_model
 
+    check_writable(out)  # before minutes of training
     robot_model = load_robot(robot)
     ds = load_dataset(list(bags), robot_model.name, resample_hz=resample_hz, topics=topics,
                       frames=frames)
@@ -58,8 +60,11 @@ def evaluate_files(model_path: Path, bags: Sequence[Path], report: Path, *,
     ``topics``: the bags' input topics (:func:`delan_ros.data.topic_map.topic_map`); ``frames``:
     how their wrench frame_id is read (:func:`delan_ros.data.bag_wrench.wrench_in_tool0`)."""
     from delan_ros.data.datasets import load_dataset
+    from delan_ros.data.outputs import check_writable
     from delan_ros.models.inference import load_model
 
+    check_writable(report)
+    check_writable(plots, folder=True)
     model = load_model(model_path, robot=robot)
     ds = load_dataset(list(bags), model.robot, topics=topics, frames=frames)
     pred = predict_dataset(model, ds)
