@@ -149,7 +149,7 @@ def publish(produced: Path, path: str | Path) -> None:
                     shutil.copyfileobj(source, sink)
         return
     if path.is_dir() and not path.is_symlink():
-        if not _replaceable_folder(path):
+        if not (produced.is_dir() and _replaceable_folder(path)):  # only a bag replaces a bag
             raise ValueError(f"cannot write {path}: it is a folder")
         shutil.rmtree(path)
     elif produced.is_dir() and (path.exists() or path.is_symlink()):
@@ -159,11 +159,11 @@ def publish(produced: Path, path: str | Path) -> None:
 
 @contextmanager
 def staged(path: str | Path) -> Iterator[Path]:
-    """Yield a temporary path with the name of ``path`` to write (a file or a rosbag2 folder); on
-    success it is published at ``path`` (:func:`publish`), on an exception it is removed and
-    ``path`` is left as it was."""
+    """Yield a temporary path with the name of ``path`` to write a file; on success it is published
+    at ``path`` (:func:`publish`), on an exception it is removed and ``path`` is left as it was.
+    An existing folder at ``path`` is refused."""
     path = Path(path)
-    if not is_stream(path) and path.is_dir() and not _replaceable_folder(path):
+    if not is_stream(path) and path.is_dir():
         raise ValueError(f"cannot write {path}: it is a folder")
     folder = temporary_folder(path)
     tmp = folder / ("stdout" if str(path) == "-" else path.name)
