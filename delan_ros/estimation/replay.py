@@ -3,7 +3,9 @@
 Writes the output topics of CONTRACT section 2 (plus, by default, the inputs it used) into a new
 bag (on bags without an F/T topic ``/delan/wrench`` is the sensorless estimate all the same) and
 reports current accuracy (nmse, r2, r2_mean), external-torque statistics, collision
-events and throughput.
+events and throughput. The bag is streamed (:func:`~delan_ros.data.bagreader.read_bag_chunks`):
+read, estimated and written :data:`CHUNK` samples at a time, the report accumulated
+(:class:`ReplayStats`), so the memory does not grow with the bag's length.
 """
 
 from __future__ import annotations
