@@ -16,8 +16,17 @@ import time
 from pathlib import Path
 
 from delan_ros.data.bags import read_bag
-from delan_ros.robot.plausibility import check_recording_robot
+from delan_ros.robot.plausibility import ImplausibleRobotError, check_recording_robot
 from delan_ros.sim.simulate import SimConfig, simulate
+
+
+def _refusal(rec) -> str | None:
+    """The check's refusal of ``rec`` stated as ur10e (None: it passes)."""
+    try:
+        check_recording_robot(rec, "ur10e")
+    except ImplausibleRobotError as error:
+        return str(error)
+    return None
 
 
 def main() -> None:
@@ -30,11 +39,11 @@ def main() -> None:
         read_s = time.perf_counter() - start
         rec.bag_metadata = {}  # as a bag that does not record its robot
         start = time.perf_counter()
-        warning = check_recording_robot(rec, "ur10e")
+        warning = _refusal(rec)
         first_s = time.perf_counter() - start
         start = time.perf_counter()
         for _ in range(5):
-            check_recording_robot(rec, "ur10e")
+            _refusal(rec)
         warm_s = (time.perf_counter() - start) / 5
     print(json.dumps({"samples": len(rec), "read_bag_s": round(read_s, 3),
                       "check_first_s": round(first_s, 3), "check_warm_s": round(warm_s, 3),

@@ -3,8 +3,11 @@
 A bag written by delan_ros carries its robot type (bag metadata ``robot``, read back as
 ``Recording.bag_metadata``); using it with another robot's model is refused. For bags without it,
 the measured currents at slow samples are compared with the nominal gravity currents
-``g(q) / drive_gain`` of every known type; when another type explains them clearly better than the
-stated one, :func:`check_recording_robot` returns a warning naming both.
+``g(q) / drive_gain`` of every known type; a recording that hardly stands still (an excitation run)
+is compared with the full nominal dynamics ``rnea(q, qd, qdd) / drive_gain`` plus a fitted viscous
+and Coulomb friction and offset per joint instead. When another type explains the currents clearly
+better than the stated one (the model's robot or ``--robot``), :func:`check_recording_robot`
+refuses the recording, naming both.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ LOADED_JOINTS = (1, 2, 3)  # shoulder, elbow, wrist 1 carry gravity on every UR
 RATED_PAYLOAD = {"ur3": 3.0, "ur5": 5.0, "ur10": 10.0, "ur3e": 3.0, "ur5e": 5.0, "ur10e": 12.5,
                  "ur16e": 16.0, "ur20": 20.0, "ur30": 30.0}
 CLEARLY_BETTER = 0.5  # another type's error below half the stated type's
+AS_GOOD = 1.3  # types within this factor of the best error are named with it
 STATED_FITS = 0.25  # the stated type fits (relative error below this): never warn
 
 _MODELS: dict[str, Any] = {}
@@ -49,6 +53,10 @@ class GravityFit:
     payload: float = 0.0
 
 
+class ImplausibleRobotError(RobotMismatchError):
+    """The bag records no robot, and its currents clearly fit another type than the stated one."""
+
+
 def _model(robot: str) -> Any:
     if robot not in _MODELS:
         from delan_ros.robot.model import load_robot
@@ -66,23 +74,34 @@ def slow_samples(qd: np.ndarray, max_speed: float = SLOW_SPEED, limit: int = MAX
     return idx
 
 
-def gravity_fits(q: np.ndarray, current: np.ndarray,
-                 robots: Sequence[str] = KNOWN_ROBOTS) -> list[GravityFit]:
-    """Fit of each type's nominal gravity currents to ``current`` at the poses ``q``; best first."""
+def gravity_fits(q: np.ndarray, current: np.ndarray, robots: Sequence[str] = KNOWN_ROBOTS, *,
+                 qd: np.ndarray | None = None, qdd: np.ndarray | None = None) -> list[GravityFit]:
+    """Fit of each type's nominal gravity currents to ``current`` at the poses ``q``; best first.
+
+    With ``qd`` and ``qdd`` (a moving arm) the full nominal dynamics is fitted instead, with a
+    viscous, Coulomb and offset term per joint fitted on top (the friction the nominal model
+    lacks); the error is then relative to the currents' spread about their mean.
+    """
     joints = list(LOADED_JOINTS)
     measured = current[:, joints]
-    scale = float(np.sqrt(np.mean(measured ** 2)))
+    moving = qd is not None and qdd is not None
+    spread = measured - measured.mean(0) if moving else measured
+    scale = float(np.sqrt(np.mean(spread ** 2)))
     if scale == 0.0:
         return []
     fits = []
     for robot in robots:
         model = _model(robot)
         gain = model.drive_gain[joints]
-        bare = model.gravity_batch(q)[:, joints] / gain
+        nominal = model.rnea_batch(q, qd, qdd) if moving else model.gravity_batch(q)
+        bare = nominal[:, joints] / gain
         # a 1 kg point mass at the flange: torque J_v^T (-g), the payload's column
         lift = np.einsum("nij,i->nj", model.jacobian_batch(q)[:, :3, :], -model.gravity_vector)
         unit = lift[:, joints] / gain
         rest = measured - bare
+        if moving:
+            fits.append(_friction_fit(robot, rest, unit, qd[:, joints], scale))
+            continue
         mass = float(np.clip(np.sum(rest * unit) / max(float(np.sum(unit * unit)), 1e-12), 0.0,
                              RATED_PAYLOAD.get(robot, 0.0)))
         error = float(np.sqrt(np.mean((rest - mass * unit) ** 2))) / scale
@@ -90,22 +109,66 @@ def gravity_fits(q: np.ndarray, current: np.ndarray,
     return sorted(fits, key=lambda fit: fit.error)
 
 
-def plausibility_warning(q: np.ndarray, qd: np.ndarray, current: np.ndarray, stated: str) -> str | None:
-    """A warning when another known type explains the slow-sample currents clearly better than
-    ``stated``; None when ``stated`` fits, nothing fits clearly better or too few slow samples."""
-    idx = slow_samples(qd)
-    if idx.size < MIN_SAMPLES or stated not in KNOWN_ROBOTS:
+def _friction_fit(robot: str, rest: np.ndarray, unit: np.ndarray, qd: np.ndarray,
+                  scale: float) -> GravityFit:
+    """Best payload (a grid within the rated one) with per-joint viscous, Coulomb and offset terms
+    fitted by least squares to what the nominal dynamics leaves of the currents."""
+    ones = np.ones(rest.shape[0])
+    bases = [np.column_stack([qd[:, k], np.tanh(qd[:, k] / 0.01), ones]) for k in range(rest.shape[1])]
+    best = GravityFit(robot, float("inf"))
+    for mass in np.linspace(0.0, RATED_PAYLOAD.get(robot, 0.0), 11):
+        left = rest - mass * unit
+        sse = 0.0
+        for k, basis in enumerate(bases):
+            coef, *_ = np.linalg.lstsq(basis, left[:, k], rcond=None)
+            sse += float(np.sum((left[:, k] - basis @ coef) ** 2))
+        error = float(np.sqrt(sse / left.size)) / scale
+        if error < best.error:
+            best = GravityFit(robot, error, float(mass))
+    return best
+
+
+def plausibility_warning(q: np.ndarray, qd: np.ndarray, current: np.ndarray, stated: str,
+                         qdd: np.ndarray | None = None) -> str | None:
+    """A warning when another known type explains the currents clearly better than ``stated``;
+    None when ``stated`` fits or nothing fits clearly better (:func:`better_fitting_robot`)."""
+    found = better_fitting_robot(q, qd, current, stated, qdd)
+    return found[1] if found else None
+
+
+def better_fitting_robot(q: np.ndarray, qd: np.ndarray, current: np.ndarray, stated: str,
+                         qdd: np.ndarray | None = None) -> tuple[str, str] | None:
+    """(the type or types, a warning) when another known type explains the currents clearly better than
+    ``stated``; None when ``stated`` fits or nothing fits clearly better.
+
+    The slow samples are used when there are enough; else, with ``qdd`` given, an evenly spaced
+    subset of all samples against the full nominal dynamics (:func:`gravity_fits`).
+    """
+    if stated not in KNOWN_ROBOTS:
         return None
-    fits = {fit.robot: fit for fit in gravity_fits(q[idx], current[idx])}
-    if not fits:
+    idx = slow_samples(qd)
+    if idx.size >= MIN_SAMPLES:
+        fits_list, what = gravity_fits(q[idx], current[idx]), "slow samples the nominal gravity"
+    elif qdd is not None and qd.shape[0] >= MIN_SAMPLES:
+        idx = np.linspace(0, qd.shape[0] - 1, min(MAX_SAMPLES, qd.shape[0])).astype(int)
+        fits_list = gravity_fits(q[idx], current[idx], qd=qd[idx], qdd=qdd[idx])
+        what = "samples the nominal dynamics (with a fitted friction)"
+    else:
+        return None
+    fits = {fit.robot: fit for fit in fits_list}
+    if not fits or not all(np.isfinite(fit.error) for fit in fits.values()):
         return None
     best = min(fits.values(), key=lambda fit: fit.error)
     own = fits[stated]
     if best.robot == stated or own.error < STATED_FITS or best.error > CLEARLY_BETTER * own.error:
         return None
-    return (f"these currents fit {best.robot}, not {stated}: at {idx.size} slow samples the nominal "
-            f"gravity of {best.robot} leaves {best.error:.0%} of the current unexplained, {stated}'s "
-            f"{own.error:.0%} (the bag does not record its robot; check --robot / the model)")
+    # the types about as good as the best (sizes of one family can be hard to tell apart)
+    close = [fit.robot for fit in sorted(fits.values(), key=lambda fit: fit.error)
+             if fit.error <= min(AS_GOOD * best.error, CLEARLY_BETTER * own.error)]
+    names = " / ".join(close)
+    return names, (f"these currents fit {names}, not {stated}: at {idx.size} {what} of "
+                   f"{best.robot} leaves {best.error:.0%} of the current unexplained, {stated}'s "
+                   f"{own.error:.0%} (the bag does not record its robot)")
 
 
 def robot_name(robot: str | Path) -> str:
@@ -114,12 +177,13 @@ def robot_name(robot: str | Path) -> str:
     return text if text in KNOWN_ROBOTS else load_robot_params(robot).name
 
 
-def check_recording_robot(rec: Any, robot: str | Path, source: str | Path = "") -> str | None:
-    """Refuse a recording of another robot type; for one without a recorded type, return the
-    plausibility warning (or None).
+def check_recording_robot(rec: Any, robot: str | Path, source: str | Path = "") -> None:
+    """Refuse a recording of another robot type: recorded in the bag, or (for a bag that does not
+    record its type) the one its currents clearly fit (:func:`plausibility_warning`).
 
     Raises:
         RobotMismatchError: the bag's metadata names another robot than ``robot``.
+        ImplausibleRobotError: no recorded type, and the currents clearly fit another one.
     """
     stated = robot_name(robot)
     recorded = rec.bag_metadata.get("robot")
@@ -131,7 +195,21 @@ def check_recording_robot(rec: Any, robot: str | Path, source: str | Path = "") 
             raise RobotMismatchError(f"{where} was recorded on a {recorded}, but the model / --robot is "
                                      f"{stated}: use a {recorded} model (or --robot {recorded})")
         return None
-    if rec.meta.get("current_source") == "none":
+    if rec.meta.get("current_source") == "none" or len(rec) < MIN_SAMPLES:
         return None
-    warning = plausibility_warning(rec.q, rec.qd, rec.current, stated)
-    return f"{where}: {warning}" if warning else None
+    found = better_fitting_robot(rec.q, rec.qd, rec.current, stated, _accelerations(rec))
+    if found:
+        raise ImplausibleRobotError(f"{where}: {found[1]}: use a model of the robot the bag is "
+                                    f"from ({found[0]})")
+    return None
+
+
+def _accelerations(rec: Any) -> np.ndarray | None:
+    """qdd of a recording (:func:`~delan_ros.data.datasets.joint_accelerations`); None when its
+    stamps are too few or irregular to filter."""
+    from delan_ros.data.datasets import joint_accelerations
+
+    try:
+        return joint_accelerations(rec.stamps, rec.qd)
+    except (ValueError, ArithmeticError):
+        return None

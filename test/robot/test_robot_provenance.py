@@ -1,6 +1,7 @@
 """Which robot the data is from: every bag writer records the robot type in the bag metadata, readers
 return it, replay / evaluate / train / diagnose refuse a recorded mismatch with one ERROR line, and for
-bags without it the gravity plausibility check names the type the currents fit."""
+bags without it the gravity plausibility check refuses currents that clearly fit another type,
+naming it."""
 
 from __future__ import annotations
 
@@ -14,8 +15,8 @@ import yaml
 from delan_ros.cli import main
 from delan_ros.data.bags import read_bag, read_bag_metadata, write_recording
 from delan_ros.data.importers import import_csv
-from delan_ros.robot.plausibility import RobotMismatchError, check_recording_robot, gravity_fits, \
-    slow_samples
+from delan_ros.robot.plausibility import (ImplausibleRobotError, RobotMismatchError,
+                                         check_recording_robot, gravity_fits, slow_samples)
 
 ROOT = Path(__file__).resolve().parents[2]
 UR10E_MODEL = ROOT / "trained_models" / "ur10e_delan_motor.pt"
@@ -132,9 +133,9 @@ def _strip_robot(rec):
     return rec
 
 
-def test_real_ur5e_currents_without_metadata_are_named(shared_dir, tmp_path, capsys):
+def test_real_ur5e_currents_without_metadata_are_refused(shared_dir, tmp_path, capsys):
     """A UR5e bag that does not record its robot (older delan_ros, another recorder), replayed with
-    the UR10e model: replay runs but warns by name."""
+    the UR10e model: refused with one error line naming the type the currents fit, nothing written."""
     if not UR10E_MODEL.exists():
         pytest.skip("no bundled model")
     rec, _ = import_csv(_ur5e_csv(shared_dir), "ur5e")
@@ -142,9 +143,25 @@ def test_real_ur5e_currents_without_metadata_are_named(shared_dir, tmp_path, cap
     assert read_bag_metadata(bag) == {}
     report = tmp_path / "r.json"
     assert main(["replay", str(bag), "--model", str(UR10E_MODEL), "--out", str(tmp_path / "o.mcap"),
-                 "--report", str(report)]) == 0
-    assert "these currents fit ur5e, not ur10e" in capsys.readouterr().out
-    assert any("these currents fit ur5e, not ur10e" in w for w in json.loads(report.read_text())["warnings"])
+                 "--report", str(report)]) != 0
+    assert "these currents fit ur5e, not ur10e" in _one_error_line(capsys)
+    assert not report.exists() and not (tmp_path / "o.mcap").exists()
+
+
+def _warning(rec, stated) -> str | None:
+    """The plausibility refusal's text (None when the recording passes)."""
+    try:
+        check_recording_robot(rec, stated)
+    except ImplausibleRobotError as error:
+        return str(error)
+    return None
+
+
+def _named(warning: str, stated: str) -> list[str]:
+    """The types a refusal says the currents fit (those about as good as the best, best first)."""
+    names, rest = warning.split("these currents fit ", 1)[1].split(", not ", 1)
+    assert rest.startswith(stated + ":"), warning
+    return names.split(" / ")
 
 
 @pytest.mark.parametrize("name", ["recorded_data.csv", "Demonstraiton_of_trajectory_May_17_fast.csv",
@@ -155,7 +172,7 @@ def test_real_ur5e_gravity_fits_ur5e_best(shared_dir, name):
     fits = gravity_fits(rec.q[idx], rec.current[idx])
     assert idx.size >= 100 and fits[0].robot == "ur5e", fits[:3]
     assert check_recording_robot(_strip_robot(rec), "ur5e") is None
-    assert "fit ur5e, not ur10e" in check_recording_robot(rec, "ur10e")
+    assert _named(_warning(rec, "ur10e"), "ur10e")[0] == "ur5e"
 
 
 def test_real_ur10e_data_raises_no_false_alarm(ur10e_real):
@@ -177,8 +194,8 @@ def test_simulated_types_are_told_apart(tmp_path):
                      "realistic", "--no-progress", "--seed", "3"]) == 0
         rec = _strip_robot(read_bag(next(out.glob("*.mcap")), robot=robot))
         assert check_recording_robot(rec, robot) is None
-        warning = check_recording_robot(rec, stated)
+        warning = _warning(rec, stated)
         if warning is not None:
-            assert f"fit {robot}, not {stated}" in warning, warning
+            assert robot in _named(warning, stated), warning
             named += 1
     assert named >= 3
