@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from delan_ros.data.bags import read_bag
+from delan_ros.data.bags import read_bag, read_bag_metadata
 from delan_ros.data.datasets import dataset_from_recordings
 from delan_ros.data.importers import import_csv, select_lines
 from delan_ros.resources import resource_dir
@@ -28,6 +28,15 @@ def test_bundled_bag_reads(bag: str) -> None:
     assert np.all(np.ptp(rec.q, axis=0) > 0.5) and np.all(np.abs(rec.current).max(axis=0) < 30)
     ds = dataset_from_recordings([rec], robot="ur10e", resample_hz=50)
     assert abs(len(ds) - 50 * rec.t[-1]) < 2 and np.abs(ds.qdd).max() < 5.0
+
+
+@pytest.mark.parametrize("bag", sorted(SOURCES))
+def test_bundled_bag_records_its_robot(bag: str) -> None:
+    """Issue 20.3: the bundled bags did not say they are a UR10e's, so a UR5e model ran on them
+    without a word (R2 0.58, 80.8 % flagged)."""
+    path = resource_dir("bags") / bag
+    assert read_bag_metadata(path) == {"robot": "ur10e"}
+    assert read_bag(path).bag_metadata == {"robot": "ur10e"}
 
 
 @pytest.mark.parametrize("bag", sorted(SOURCES))

@@ -57,11 +57,49 @@ def test_simulate_records_the_robot_in_every_format(tmp_path, fmt):
         assert records["delan_ros"] == {"robot": "ur3e"}
 
 
-def test_bags_without_metadata_read_as_before():
+@pytest.fixture
+def anonymous_ur10e_bag(tmp_path) -> Path:
+    """The bundled real UR10e bag rewritten without its robot (as an older or foreign recorder's)."""
     if not UR10E_BAG.exists():
         pytest.skip("no bundled bag")
     rec = read_bag(UR10E_BAG)
-    assert read_bag_metadata(UR10E_BAG) == {} and rec.bag_metadata == {}
+    rec.bag_metadata = {}
+    return write_recording(tmp_path / "anonymous" / "ur10e.mcap", rec)
+
+
+def test_bags_without_metadata_read_as_before(anonymous_ur10e_bag):
+    rec = read_bag(anonymous_ur10e_bag)
+    assert read_bag_metadata(anonymous_ur10e_bag) == {} and rec.bag_metadata == {}
+    assert len(rec) == 2500
+
+
+def _ur5_overlay(tmp_path: Path) -> Path:
+    """A model of a UR5: its nominal model as an overlay without effects."""
+    path = tmp_path / "ur5_model.yaml"
+    path.write_text("robot: ur5\neffects: {}\n")
+    return path
+
+
+@pytest.mark.parametrize("verb", ["replay", "evaluate"])
+@pytest.mark.parametrize("recorded", [True, False], ids=["bundled", "without_metadata"])
+def test_a_ur5_model_on_the_ur10e_bag_is_refused(anonymous_ur10e_bag, tmp_path, capsys, verb,
+                                                 recorded):
+    """Issue 23.5: today's main runs a UR5 model on the bundled UR10e bag (evaluate R2 0.197, 96.8 %
+    flagged, exit 0). Recorded robot: refused by the metadata; none recorded: by the dynamics fit
+    of the excitation run (it has no slow samples)."""
+    bag = UR10E_BAG if recorded else anonymous_ur10e_bag
+    out = tmp_path / "out"
+    if verb == "replay":
+        argv = ["replay", str(bag), "--model", "nominal", "--robot", "ur5", "--out", str(out / "o.mcap"),
+                "--report", str(out / "r.json")]
+    else:
+        argv = ["evaluate", str(_ur5_overlay(tmp_path)), str(bag), "--report", str(out / "r.json")]
+    assert main(argv) != 0
+    line = _one_error_line(capsys)
+    assert ("recorded on a ur10e" if recorded else "not ur5:") in line, line
+    if not recorded:
+        assert "ur10e" in _named(line, "ur5"), line
+    assert not out.exists()
 
 
 def test_import_records_the_robot(shared_dir, tmp_path):
