@@ -55,8 +55,11 @@ def _run_rtde_record(args: argparse.Namespace) -> int:
 def add_rtde_serve(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("rtde-serve", help="serve a bag or the simulator over the RTDE protocol",
                        description="Act as a UR controller's RTDE port (protocol 2): stream a bag, "
-                       "a simulated arm following a trajectory (delan excite), or a nominal-model "
-                       "simulation, at 500 Hz to ur_rtde / rtde_bridge.\n\nexamples:\n"
+                       "a simulated arm following a trajectory (delan excite; it starts from the "
+                       "trajectory's beginning when the first client starts streaming, so start the "
+                       "server first, then the recorder), or a nominal-model "
+                       "simulation, at 500 Hz to ur_rtde / rtde_bridge. One server per port: stop "
+                       "it (Ctrl-C) before serving another run.\n\nexamples:\n"
                        "  delan rtde-serve --bag run.mcap  (then: delan rtde-record "
                        "127.0.0.1 --out copy.mcap)\n"
                        "  delan rtde-serve --trajectory excite/excite_trajectory.yaml --robot ur10e "
@@ -105,9 +108,13 @@ def _run_rtde_serve(args: argparse.Namespace) -> int:
     else:
         source = StreamSource.synthetic(args.robot, rate_hz=args.rate or (125.0 if args.cb3 else 500.0))
     version = CB3_VERSION if args.cb3 else E_SERIES_VERSION
-    with RtdeServer(source, args.host, args.port, version=version) as server:
-        print(f"serving {source.name} ({len(source)} samples, looped) at {source.rate_hz:g} Hz on "
-              f"{server.host}:{server.port}; Ctrl-C to stop", flush=True)
+    play = args.trajectory is not None  # the run starts when the first client (the recorder) does
+    with RtdeServer(source, args.host, args.port, version=version,
+                    play_on_first_client=play) as server:
+        start = "from its start when the first client connects, " if play else ""
+        print(f"serving {source.name} ({len(source)} samples, {len(source) / source.rate_hz:.1f} s, "
+              f"{start}looped) at {source.rate_hz:g} Hz on {server.host}:{server.port}; Ctrl-C to "
+              "stop", flush=True)
         threading.Event().wait(args.duration)
         print(f"sent {server.stats.packages_sent} data packages to {server.stats.connections} "
               "connection(s)")

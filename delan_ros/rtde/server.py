@@ -2,7 +2,9 @@
 
 The server owns a controller clock that starts when the server is built and keeps ticking at the
 stream rate whether clients are connected or not: sample k has the controller ``timestamp``
-``start_time + k / rate`` and the source row ``k % len(source)``. Like the real controller it always
+``start_time + k / rate`` and the source row ``k % len(source)`` (with ``play_on_first_client``:
+``(k - k0) % len(source)``, k0 the tick the first client starts streaming at, so that a recording
+of a served trajectory begins at its start, as the arm starts moving when the run is played). Like the real controller it always
 sends the newest sample, so a client (or a stopped server) that misses ticks sees a timestamp gap.
 Every loop is bounded by the server's stop event; it binds loopback by default.
 
@@ -56,11 +58,14 @@ class RtdeServer:
         start_time: controller ``timestamp`` of the first tick [s] (time since controller boot).
         send_timeout: a client that stops reading for this long is disconnected [s].
         hide: outputs answered as NOT_FOUND (an older controller, or a refused recipe).
+        play_on_first_client: serve source row 0 at the tick the first client starts streaming
+            (default: at the server's first tick).
     """
 
     def __init__(self, source: StreamSource, host: str = "127.0.0.1", port: int = P.DEFAULT_PORT,
                  *, version: tuple[int, int, int, int] = E_SERIES_VERSION, start_time: float = 1000.0,
-                 send_timeout: float = 1.0, hide: tuple[str, ...] = ()) -> None:
+                 send_timeout: float = 1.0, hide: tuple[str, ...] = (),
+                 play_on_first_client: bool = False) -> None:
         self.source = source
         self.host = host
         self.port = int(port)
@@ -78,6 +83,7 @@ class RtdeServer:
         self._lock = threading.Lock()
         self._tables: dict[tuple[str, ...], np.ndarray] = {}
         self._frozen_until = 0.0
+        self._row0: int | None = None if play_on_first_client else 0
 
     # -- lifecycle ------------------------------------------------------------------------------
     def start(self) -> "RtdeServer":
@@ -151,6 +157,14 @@ class RtdeServer:
     def tick_now(self) -> int:
         """Index of the current controller tick."""
         return int((time.monotonic() - self._t0) * self.rate_hz)
+
+    def row(self, k: int, rows: int) -> int:
+        """Source row served at tick k (the first streaming client fixes row 0 when playing on it)."""
+        if self._row0 is None:
+            with self._lock:
+                if self._row0 is None:
+                    self._row0 = k
+        return (k - self._row0) % rows
 
     def timestamp(self, k: int) -> float:
         """Controller ``timestamp`` [s] of tick k."""
@@ -233,7 +247,7 @@ class _Session:
                 elif k >= next_k:
                     if k > next_k:
                         srv.stats.ticks_skipped += (k - next_k) // self.decimation
-                    row = table[k % len(table)].copy()
+                    row = table[srv.row(k, len(table))].copy()
                     row["recipe_id"] = self.output.recipe_id  # type: ignore[union-attr]
                     if "timestamp" in self.output.names:  # type: ignore[union-attr]
                         row["timestamp"] = srv.timestamp(k)

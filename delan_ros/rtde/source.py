@@ -133,7 +133,7 @@ class StreamSource:
                             validate_effects({**arm.effects, **(effects or {})}),
                             arm.noise if noise else NoiseModel(), np.random.default_rng(seed),
                             meta={"source": f"simulated {model.name} on {path}"})
-        src = cls.from_recording(rec, rate, name=f"trajectory-{Path(path).name}")
+        src = cls.from_recording(rec, rate, name=f"trajectory {path}")
         src.columns["target_q"], src.columns["target_qd"] = q, qd  # the commanded, noise-free path
         src.columns["target_qdd"] = qdd
         return src
