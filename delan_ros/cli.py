@@ -14,8 +14,8 @@ import sys
 from pathlib import Path
 from typing import Callable
 
-from delan_ros.cli_args import (CommandError, bag_frames, bag_topics, existing_path, positive_float,
-                                robot_arg, topic_args)
+from delan_ros.cli_args import (CommandError, bag_frames, bag_robot_arg, bag_topics, bags_robot,
+                                existing_path, positive_float, robot_arg, topic_args)
 from delan_ros.cli_robot import ROBOT_VERBS
 
 
@@ -75,16 +75,25 @@ def _run_import(args: argparse.Namespace) -> int:
 
 # -- info ---------------------------------------------------------------------------------------
 def _add_info(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("info", help="summarise a bag: topics, samples, duration, rate, ranges")
+    p = sub.add_parser("info", help="summarise a bag: topics, samples, duration, rate, ranges",
+                       description="A first look at a bag: every topic with its message type, count "
+                       "and rate; the recording it holds (samples, duration, rate, bag metadata such "
+                       "as the robot, value ranges); and for the estimator's outputs (delan replay, "
+                       "a recorded estimator node) the R2 of /delan/predicted_currents against the "
+                       "measured currents, the collision events and the /delan/wrench range.\n\n"
+                       "examples:\n  delan info bags/ur10e_test_same_slice.mcap\n"
+                       "  delan info out/replay.mcap", formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bag", type=existing_path, help="bag (.mcap, rosbag2 directory)")
-    robot_arg(p, required=False)
+    p.add_argument("--robot", "--ur-type", dest="robot", default=None,
+                   help="robot type or params YAML whose joint names the messages carry (default: "
+                   "the UR joint names)")
     p.set_defaults(handler=_run_info)
 
 
 def _run_info(args: argparse.Namespace) -> int:
-    from delan_ros.data.bags import read_bag, summarize_recording
+    from delan_ros.data.summary import summarize_bag
 
-    print(summarize_recording(read_bag(args.bag, robot=args.robot)))
+    print(summarize_bag(args.bag, robot=args.robot))
     return 0
 
 # -- verbs filled by later work (each owner replaces its stub) ---------------------------------
@@ -162,11 +171,12 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("train", help="train a model (ffnn, delan, ..., delan-mkf) on bags",
                        description="Train a model of the paper's Table 1 on bags (or CSV logs of "
                        "shared/data). The defaults are the recommended settings.\n\nexample: delan "
-                       "train run1.mcap run2.mcap --model delan-motor --robot ur10e --out m.pt",
+                       "train run1.mcap run2.mcap --model delan-motor --out m.pt   (the robot the bags "
+                       "record; --robot ur10e for bags and CSV logs that record none)",
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("bags", nargs="+", type=existing_path, help="training bags")
     p.add_argument("--model", required=True, choices=list(MODELS), help="model name (Table 1 of the paper)")
-    robot_arg(p)
+    bag_robot_arg(p)
     p.add_argument("--out", type=Path, required=True, help="output model file (.pt)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--epochs", type=int, default=None, help="maximum epochs (default 150)")
@@ -197,14 +207,25 @@ def _run_train(args: argparse.Namespace) -> int:
         ("max_minutes", args.max_minutes), ("prior_steps", args.prior_steps)) if value is not None}
     config = TrainConfig(model=args.model, seed=args.seed, data_fraction=args.data_fraction,
                          threads=args.threads, progress=not args.no_progress, **given)
-    _, text = train_from_files(args.bags, args.robot, args.out, config, resample_hz=args.resample_hz,
+    robot = bags_robot(args.bags, args.robot)
+    _, text = train_from_files(args.bags, robot, args.out, config, resample_hz=args.resample_hz,
                                topics=bag_topics(args), frames=bag_frames(args))
     print(text)
     return 0
 
 
 def _add_evaluate(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("evaluate", help="evaluate a trained model on bags (NMSE, RMSE, R2)")
+    p = sub.add_parser("evaluate", help="evaluate a trained model on bags (NMSE, RMSE, R2)",
+                       description="Predict the currents of bags with a model (offline, the whole bag "
+                       "at once, non-causal accelerations as in training) and report per-joint NMSE, "
+                       "RMSE and R2 (CONTRACT section 4), per bag and over all; --plots writes "
+                       "measured vs predicted currents per bag. A bag recorded on another robot than "
+                       "the model's is refused.\n\nexamples:\n"
+                       "  delan evaluate trained_models/ur10e_delan_motor.pt "
+                       "bags/ur10e_test_same_slice.mcap --report out/eval.json --plots out/eval\n"
+                       "  delan evaluate unit.yaml check.mcap --report out/overlay.json   (an overlay "
+                       "of delan diagnose --write-overlay)",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("model", type=existing_path,
                    help="model file (.pt) or overlay (.yaml, delan diagnose --write-overlay)")
     p.add_argument("bags", nargs="+", type=existing_path, help="test bags")
@@ -288,7 +309,7 @@ def _run_replay(args: argparse.Namespace) -> int:
 def _add_diagnose(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("diagnose", help="sim-to-real gap analysis: what the nominal model gets wrong")
     p.add_argument("bags", nargs="+", type=existing_path, help="measured bags")
-    robot_arg(p)
+    bag_robot_arg(p)
     p.add_argument("--report", type=Path, required=True, help="report JSON (CONTRACT section 5)")
     p.add_argument("--plots", type=Path, help="folder for plots")
     p.add_argument("--write-overlay", type=Path, help="write the extended model as a params overlay")
@@ -299,8 +320,8 @@ def _add_diagnose(sub: argparse._SubParsersAction) -> None:
     p.description = ("Compare measured currents with the nominal model, name what it gets wrong "
                      "(CONTRACT section 6 effects), extend the model and measure the gain on held-out "
                      "blocks. Also writes REPORT.md next to the report.\n\nexamples:\n"
-                     "  delan diagnose run.mcap --robot ur10e --report diag.json --plots plots/ "
-                     "--write-overlay ext.yaml\n"
+                     "  delan diagnose run.mcap --report diag.json --plots plots/ "
+                     "--write-overlay ext.yaml   (the robot the bag records)\n"
                      "  delan diagnose load.mcap --robot ur10e --report diag2.json --extends ext.yaml")
     p.formatter_class = argparse.RawDescriptionHelpFormatter
     p.set_defaults(handler=_run_diagnose)
@@ -310,7 +331,8 @@ def _run_diagnose(args: argparse.Namespace) -> int:
     from delan_ros.diagnose.command import run_diagnose
     from delan_ros.diagnose.report import markdown_summary
 
-    _, report = run_diagnose(args.bags, args.robot, topics=bag_topics(args), frames=bag_frames(args),
+    robot = bags_robot(args.bags, args.robot)
+    _, report = run_diagnose(args.bags, robot, topics=bag_topics(args), frames=bag_frames(args),
                              report=args.report, plots=args.plots, overlay_out=args.write_overlay,
                              extends=args.extends, model=args.model)
     print(markdown_summary(report))
@@ -320,7 +342,14 @@ def _run_diagnose(args: argparse.Namespace) -> int:
 
 
 def _add_bench(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="inference speed benchmark (one CPU thread)")
+    p = sub.add_parser("bench", help="inference speed benchmark (one CPU thread)",
+                       description="Time the inference of the models of Table 1 on one CPU thread: "
+                       "per sample at batch 1 (the estimator's case) and at larger batches, with the "
+                       "analytic derivatives the estimator uses, plus training throughput; writes a "
+                       "JSON report and prints a table (docs/models.md has measured numbers).\n\n"
+                       "examples:\n  delan bench --report out/bench.json\n"
+                       "  delan bench --models delan-motor delan-mkf --no-training --report "
+                       "out/bench.json", formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--report", type=Path, required=True, help="report JSON")
     p.add_argument("--models", nargs="+", default=None, help="models to time (default: all ten)")
     p.add_argument("--seconds", type=positive_float, default=0.5, help="time per measurement")
@@ -346,7 +375,10 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("reproduce", help="the seed paper's experiments (Tables 2, 4, 5, Figs 5-10) on Ray",
                        description="Regenerate the paper's tables and figures beside its numbers, each model "
                        "as the paper describes it and as delan_ros ships it; cells run as Ray tasks and are "
-                       "cached (a rerun computes only what changed). See docs/reproduce.md.")
+                       "cached (a rerun computes only what changed). See docs/reproduce.md.\n\nexamples:\n"
+                       "  delan reproduce --quick --out rep/\n"
+                       "  delan reproduce --medium --only fig7,table5 --out rep_medium/",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     size = p.add_mutually_exclusive_group()
     size.add_argument("--quick", dest="sizes", action="store_const", const="quick",
                       help="small sizes: about 5 min on 2 idle cores, 9 CPU-min (default)")

@@ -33,6 +33,42 @@ def robot_arg(parser: argparse.ArgumentParser, required: bool = True) -> None:
                         help=f"robot type ({', '.join(KNOWN_ROBOTS)}; the UR driver's ur_type) or a params YAML")
 
 
+def bag_robot_arg(parser: argparse.ArgumentParser) -> None:
+    """--robot of a verb reading bags: default the robot the bags record (:func:`bags_robot`)."""
+    from delan_ros.robot.params import KNOWN_ROBOTS
+
+    parser.add_argument("--robot", "--ur-type", dest="robot", default=None,
+                        help=f"robot type ({', '.join(KNOWN_ROBOTS)}; the UR driver's ur_type) or a "
+                        "params YAML (default: the robot the bags record; needed for bags and CSV "
+                        "logs that record none)")
+
+
+def bags_robot(paths: Any, given: str | None) -> str:
+    """``given``, else the one robot type the bags record (bag metadata ``robot``).
+
+    Raises:
+        CommandError: no ``--robot`` and a bag (or CSV log) records none, or the bags record
+            different types.
+    """
+    if given is not None:
+        return given
+    from delan_ros.data.bags import read_bag_metadata
+
+    recorded: dict[str, str | None] = {}
+    for path in paths:
+        path = Path(path)
+        recorded[str(path)] = None if path.suffix == ".csv" else read_bag_metadata(path).get("robot")
+    missing = [path for path, robot in recorded.items() if robot is None]
+    if missing:
+        raise CommandError(f"{missing[0]} does not record its robot: give --robot "
+                           "(e.g. --robot ur10e)")
+    types = sorted(set(recorded.values()))  # type: ignore[arg-type]
+    if len(types) > 1:
+        raise CommandError(f"the bags record different robots ({', '.join(types)}): give them "
+                           "one at a time")
+    return types[0]
+
+
 def topic_args(parser: argparse.ArgumentParser, params_file: bool = True) -> None:
     """--topics / --namespace (and --params-file): where a bag holds the inputs (namespaced driver)."""
     parser.add_argument("--topics", metavar="ROLE=TOPIC,...", default=None,
