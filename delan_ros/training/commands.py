@@ -34,13 +34,27 @@ def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainC
                drive_gain=p.drive_gain)
     m = result.metrics
     val = m["validation"]
+    n_traj = ds.n_trajectories
     text = (f"trained {config.model} for {robot_model.name} on {len(ds)} samples "
-            f"({ds.n_trajectories} trajectories, {result.data_summary['val_samples']} held out for "
+            f"({n_traj} {'trajectory' if n_traj == 1 else 'trajectories'}, "
+            f"{result.data_summary['val_samples']} held out for "
             f"validation) in {m['prior_seconds'] + m['train_seconds']:.0f} s, {m['epochs']} epochs, "
-            f"{m['samples_per_second']:.0f} samples/s\n"
+            f"{m['samples_per_second']:.0f} samples/s\n{stop_text(m['stop'])}\n"
             f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
             + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}")
     return result, text
+
+
+def stop_text(stop: dict[str, Any]) -> str:
+    """Why training ended, at which epoch, and which epoch's weights were kept."""
+    kept = f"; kept the weights of epoch {stop['best_epoch']} (best validation loss)"
+    if stop["reason"] == "patience":
+        return (f"stopped early at epoch {stop['epoch']} of {stop['max_epochs']}: the validation "
+                f"loss had not improved for {stop['patience']} epochs (early stopping){kept}")
+    if stop["reason"] == "time":
+        return (f"stopped at epoch {stop['epoch']} of {stop['max_epochs']}: the {stop['max_minutes']:g} "
+                f"min cap (--max-minutes) was reached{kept}")
+    return f"ran all {stop['epoch']} epochs (--epochs){kept}"
 
 
 def evaluate_files(model_path: Path, bags: Sequence[Path], report: Path, *,

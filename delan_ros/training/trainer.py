@@ -412,6 +412,7 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, factor=0.5, patience=4)
     gen = torch.Generator().manual_seed(config.seed)
     best, best_state, bad, history = float("inf"), None, 0, []
+    best_epoch, stop = -1, "epochs"  # why the loop ended: epochs, patience or time
     t1 = time.perf_counter()
     seen = 0
     bar = range(config.epochs)
@@ -442,15 +443,17 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
         if config.progress:
             bar.set_postfix(train=f"{row['train_loss']:.4f}", val=f"{val['loss']:.4f}")  # type: ignore[union-attr]
         if val["loss"] < best - 1e-6:
-            best, bad = val["loss"], 0
+            best, bad, best_epoch = val["loss"], 0, epoch
             best_state = {k: v.detach().clone() for k, v in net.state_dict().items()}
         else:
             bad += 1
         if bad >= config.patience:
             log.info("early stop after epoch %d (best val %.5f)", epoch, best)
+            stop = "patience"
             break
         if time.perf_counter() - t1 > 60 * config.max_minutes:
             log.warning("stopped at the %.1f min cap after epoch %d", config.max_minutes, epoch)
+            stop = "time"
             break
     t_train = time.perf_counter() - t1
     if best_state is not None:
@@ -463,6 +466,9 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     free_motion = (np.asarray(val_metrics["rmse"]) * model.drive_gain).tolist()
     metrics = {"validation": val_metrics, "free_motion_torque_rmse": free_motion,
                "best_val_loss": best, "epochs": len(history),
+               "stop": {"reason": stop, "epoch": len(history), "max_epochs": config.epochs,
+                        "best_epoch": best_epoch + 1, "patience": config.patience,
+                        "max_minutes": config.max_minutes},
                "prior": prior_logs, "friction_init": friction_init, "prior_seconds": t_prior, "train_seconds": t_train,
                "samples_per_second": seen / max(t_train, 1e-9), "model_version": MODEL_VERSION}
     summary = {"sources": list(ds.sources), "samples": len(ds), "train_samples": n_train,
