@@ -231,7 +231,8 @@ def _finish(out: BatchOutput, rec: Any, core: EstimatorCore, config: EstimatorCo
     if plots is not None:
         from delan_ros.estimation.plots import plot_replay
 
-        report["plots"] = [str(p) for p in plot_replay(out, Path(plots))]
+        title = f"replay of {bag.name}, {Path(model_name).name}"
+        report["plots"] = [str(p) for p in plot_replay(out, Path(plots), dyn.joint_names, title)]
     if report_path is not None:
         write_text_atomic(report_path, json.dumps(report, indent=2) + "\n")
     return ReplayResult(report, out, out_path)

@@ -41,13 +41,37 @@ def _valid(v: float | None) -> float:
     return np.nan if v is None or not 0 <= v <= 1 else v
 
 
-def _lines(summary: dict[str, Any], x: str, path: Path, xlabel: str, *, logx: bool = False,
-           models: list[str] | None = None) -> Path:
+def empty_panel_note(rows: list[dict[str, Any]], variant: str) -> str | None:
+    """What to write on a panel with nothing to show (None when it shows something): the variant
+    did not run, or every R² of it lies outside [0, 1] (omitted, as in the paper)."""
+    values = [r.get("ours") for r in rows if r.get("variant") == variant]
+    if not values:
+        return f"{VARIANT_LABEL[variant]}: not run here\n(see the other panel and results.md)"
+    if np.all(np.isnan([_valid(v) for v in values])):
+        finite = [v for v in values if v is not None and np.isfinite(v)]
+        worst = f" (from {min(finite):.3g} to {max(finite):.3g})" if finite else ""
+        return (f"no point to show: all {len(values)} R² values{worst}\nlie outside [0, 1] and are "
+                "omitted, as in the paper\n(the numbers are in results.md)")
+    return None
+
+
+def _note_if_empty(ax, rows: list[dict[str, Any]], variant: str) -> None:
+    note = empty_panel_note(rows, variant)
+    if note:
+        ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                color="0.35", wrap=True)
+
+
+def lines_figure(summary: dict[str, Any], x: str, xlabel: str, *, logx: bool = False,
+                 models: list[str] | None = None) -> Any:
+    """The two-panel R² line figure (paper variant left, ours right) of one sweep; a panel with
+    nothing to show says why (:func:`empty_panel_note`)."""
     plt = _plt()
     fig, axes = _panels(plt)
     rows = summary["rows"]
     names = models or list(dict.fromkeys(r["model"] for r in rows))
     for ax, variant in zip(axes, ("paper", "ours")):
+        _note_if_empty(ax, rows, variant)
         for m in names:
             pts = sorted((r[x], _valid(r["ours"])) for r in rows if r["model"] == m and r["variant"] == variant)
             if pts and not np.all(np.isnan([p[1] for p in pts])):
@@ -59,8 +83,16 @@ def _lines(summary: dict[str, Any], x: str, path: Path, xlabel: str, *, logx: bo
         ax.grid(alpha=0.3)
         if logx:
             ax.set_xscale("log")
-    axes[-1].legend(fontsize=7, ncol=2, loc="lower left")
-    return _save(plt, fig, summary["title"], path)
+    if axes[-1].get_lines():
+        axes[-1].legend(fontsize=7, ncol=2, loc="lower left")
+    fig.suptitle(summary["title"], fontsize=11)
+    return fig
+
+
+def _lines(summary: dict[str, Any], x: str, path: Path, xlabel: str, *, logx: bool = False,
+           models: list[str] | None = None) -> Path:
+    fig = lines_figure(summary, x, xlabel, logx=logx, models=models)
+    return _save(_plt(), fig, summary["title"], path)
 
 
 def fig4(summary: dict[str, Any], path: Path) -> Path | None:
@@ -96,6 +128,7 @@ def fig7(summary: dict[str, Any], path: Path) -> Path:
     models = list(dict.fromkeys(r["model"] for r in rows))
     width = 0.8 / len(models)
     for ax, variant in zip(axes, ("paper", "ours")):
+        _note_if_empty(ax, rows, variant)
         for k, m in enumerate(models):
             vals = [_valid(next((r["ours"] for r in rows if r["model"] == m and r["scenario"] == s
                                  and r["variant"] == variant), None)) for s in scenarios]

@@ -85,8 +85,7 @@ def evaluate_files(model_path: Path, bags: Sequence[Path], report: Path, *,
             idx = ds.trajectory == tid
             name = Path(ds.sources[tid]).stem or f"trajectory_{tid}"
             plot_currents(Path(plots) / f"{name}_{model.name}.png", ds.t[idx], ds.current[idx],
-                          pred[idx], title=f"{model.name} on {name}: mean R2 "
-                          f"{per_bag[ds.sources[tid]].r2_mean:.4f}", joint_names=model.joint_names)
+                          pred[idx], title=f"{model.name} on {name}", joint_names=model.joint_names)
     rows = {model.name: result}
     text = markdown_table(rows) + f"\n\nmean R2 {result.r2_mean:.4f} on {result.samples} samples; " \
         f"wrote {report}"

@@ -109,25 +109,41 @@ def write_report(path: Path, result: EvalResult, extra: dict[str, Any] | None = 
     path.write_text(json.dumps(data, indent=2))
 
 
-def plot_currents(path: Path, t: np.ndarray, measured: np.ndarray, predicted: np.ndarray, *,
-                  title: str = "", joint_names: Sequence[str] | None = None) -> Path:
-    """Fig.-4-style plot: measured vs predicted current per joint (PNG)."""
+def currents_figure(t: np.ndarray, measured: np.ndarray, predicted: np.ndarray, *, title: str = "",
+                    joint_names: Sequence[str] | None = None) -> Any:
+    """Fig.-4-style figure: measured vs predicted current per joint, each panel labelled with its
+    joint name and R², the title ending in the mean R² (``evaluate`` and ``replay`` alike)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from delan_ros.metrics import r2
+
     n = measured.shape[1]
+    score = r2(measured, predicted)
     fig, axes = plt.subplots(n, 1, figsize=(10, 1.6 * n + 1), sharex=True)
     for j, ax in enumerate(np.atleast_1d(axes)):
         ax.plot(t, measured[:, j], color="0.3", lw=1.0, label="measured")
         ax.plot(t, predicted[:, j], color="tab:red", lw=0.9, ls="--", label="predicted")
         ax.set_ylabel(f"{joint_names[j] if joint_names else f'joint {j}'}\n[A]", fontsize=7)
+        ax.text(0.01, 0.95, f"R² {score[j]:.4f}", transform=ax.transAxes, ha="left", va="top",
+                fontsize=7, bbox={"facecolor": "white", "alpha": 0.7, "lw": 0})
         ax.grid(alpha=0.3)
     np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=7, ncol=2)
     np.atleast_1d(axes)[-1].set_xlabel("time [s]")
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(f"{title}: mean R² {np.mean(score):.4f}" if title else f"mean R² {np.mean(score):.4f}",
+                 fontsize=9)
     fig.tight_layout()
+    return fig
+
+
+def plot_currents(path: Path, t: np.ndarray, measured: np.ndarray, predicted: np.ndarray, *,
+                  title: str = "", joint_names: Sequence[str] | None = None) -> Path:
+    """:func:`currents_figure` as a PNG."""
+    import matplotlib.pyplot as plt
+
+    fig = currents_figure(t, measured, predicted, title=title, joint_names=joint_names)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

@@ -125,3 +125,22 @@ def test_replay_reads_and_writes_rosbag2_directories(bag, tmp_path) -> None:
     assert out_dir.is_dir()
     stamps = [s for _, s, _ in iter_messages(out_dir, [T.COLLISION_RESIDUAL])]
     assert stamps == d.stamps.tolist()
+
+
+def test_replay_and_evaluate_draw_currents_alike(tmp_path):
+    """Issue 20.9: replay's currents.png said "joint 0..5" and no R2, where evaluate's had joint
+    names and R2. One figure for both: joint names, each joint's R2, the mean in the title."""
+    from delan_ros.data.bags import read_bag
+    from delan_ros.metrics import r2
+    from delan_ros.resources import resource_dir
+    from delan_ros.training.evaluation import currents_figure
+
+    rec = read_bag(resource_dir("bags") / "ur10e_test_same_slice.mcap")
+    predicted = rec.current + 0.3 * np.sin(rec.t)[:, None]
+    names = [f"j{k}_joint" for k in range(6)]
+    fig = currents_figure(rec.t, rec.current, predicted, title="x", joint_names=names)
+    score = r2(rec.current, predicted)
+    for ax, name, value in zip(fig.axes, names, score):
+        assert ax.get_ylabel().startswith(name)
+        assert f"R² {value:.4f}" in [t.get_text() for t in ax.texts]
+    assert fig._suptitle.get_text() == f"x: mean R² {np.mean(score):.4f}"

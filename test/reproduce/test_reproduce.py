@@ -136,3 +136,22 @@ def test_reproduce_on_ray_cache_report_and_training(tmp_path: Path, local_ray) -
     assert again["grid"]["computed"] == 0 and again["grid"]["cached"] == grid["cells"]
     wider = reproduce(out, sizes=replace(CI, lambdas=(*CI.lambdas, 100.0)), only="fig5", progress=False)
     assert wider["grid"]["computed"] == 2 and wider["grid"]["cached"] == len(CI.lambdas) * 2
+
+
+def test_an_empty_sweep_panel_says_why():
+    """Issue 20.9: fig5_lambda.png's left panel was empty without a word (every R2 of the paper's
+    variant outside [0, 1], omitted as in the paper)."""
+    from delan_ros.reproduce.plots import lines_figure
+
+    rows = [{"model": "delan-kf", "variant": "paper", "lambda": lam, "ours": -3.0 - lam}
+            for lam in (0.1, 1.0, 10.0)]
+    rows += [{"model": "delan-kf", "variant": "ours", "lambda": lam, "ours": 0.97}
+             for lam in (0.1, 1.0, 10.0)]
+    fig = lines_figure({"rows": rows, "title": "Fig 5"}, "lambda", "λ", logx=True)
+    paper, ours = fig.axes[:2]
+    assert not paper.get_lines() and len(ours.get_lines()) == 1
+    note = " ".join(t.get_text() for t in paper.texts)
+    assert "all 3 R² values (from -13 to -3.1)" in note and "outside [0, 1]" in note
+    assert not ours.texts
+    only_ours = lines_figure({"rows": rows[3:], "title": "Fig 5"}, "lambda", "λ")
+    assert "not run here" in " ".join(t.get_text() for t in only_ours.axes[0].texts)
