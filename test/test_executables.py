@@ -1,4 +1,6 @@
-"""The three ROS executables start, log what they are, and stop cleanly on SIGINT."""
+"""The three ROS executables, as the README's set-up installs them (console scripts next to the
+venv's python: ``.venv/bin/estimator``, no ``ros2`` command needed), start, log what they are, and
+stop cleanly on SIGINT. (The colcon way, ``ros2 run``: scripts/check_colcon.sh, run by CI.)"""
 
 from __future__ import annotations
 
@@ -21,7 +23,9 @@ def test_starts_and_stops_on_sigint(node, tmp_path):
                PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     log = tmp_path / f"{node}.log"
     with open(log, "w") as out:
-        proc = subprocess.Popen([sys.executable, "-m", f"delan_ros.nodes.{node}"],
+        script = Path(sys.executable).parent / node  # .venv/bin/<node> (setup.py console_scripts)
+        assert script.is_file(), f"{script} missing: the README's set-up installs it"
+        proc = subprocess.Popen([str(script), "--ros-args", "-r", f"__node:={node}_exe_test"],
                                 stdout=out, stderr=subprocess.STDOUT, env=env, cwd=tmp_path)
         try:
             deadline = time.monotonic() + 60
