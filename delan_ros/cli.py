@@ -269,7 +269,8 @@ def _add_replay(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--report", type=Path, help="report JSON")
     p.add_argument("--plots", type=Path, help="folder for plots (PNG)")
     p.add_argument("--robot", "--ur-type", dest="robot", default=None,
-                   help="robot name (default: the model's)")
+                   help="robot name (default: the model's; with --model nominal the bag's, else "
+                   "ur10e)")
     p.add_argument("--params", "--params-file", dest="params", type=existing_path, default=None,
                    help="estimator params YAML (default: params/estimator.yaml; its *_topic names "
                    "are the bag's input topics)")
@@ -297,7 +298,12 @@ def _run_replay(args: argparse.Namespace) -> int:
         if value is not None:
             params[key] = value
     config = EstimatorConfig.from_params(params)
-    result = replay(args.bag, args.model, args.out, robot=args.robot, config=config,
+    robot = args.robot
+    if robot is None and args.model == "nominal":  # no model to take it from: the bag's
+        from delan_ros.data.bags import read_bag_metadata
+
+        robot = read_bag_metadata(args.bag).get("robot")
+    result = replay(args.bag, args.model, args.out, robot=robot, config=config,
                     report_path=args.report, plots=args.plots, with_inputs=not args.outputs_only,
                     topics=bag_topics(args), frames=frames_from_params(params))
     print(format_summary(result.report))

@@ -237,3 +237,11 @@ def test_simulated_types_are_told_apart(tmp_path):
             assert robot in _named(warning, stated), warning
             named += 1
     assert named >= 3
+
+
+def test_nominal_replay_takes_the_robot_the_bag_records(sim_bag, tmp_path, capsys):
+    """No model to take the robot from: the bag's (a UR5e), not the default UR10e."""
+    report = tmp_path / "r.json"
+    assert main(["replay", str(sim_bag), "--model", "nominal", "--out", str(tmp_path / "o.mcap"),
+                 "--report", str(report)]) == 0, capsys.readouterr().err
+    assert json.loads(report.read_text())["robot"] == "ur5e"
