@@ -31,6 +31,7 @@ RATED_PAYLOAD = {"ur3": 3.0, "ur5": 5.0, "ur10": 10.0, "ur3e": 3.0, "ur5e": 5.0,
 CLEARLY_BETTER = 0.5  # another type's error below half the stated type's
 AS_GOOD = 1.3  # types within this factor of the best error are named with it
 STATED_FITS = 0.25  # the stated type fits (relative error below this): never warn
+OTHER_FITS = 0.35  # the other type must fit this well too (data no type explains: no verdict)
 
 _MODELS: dict[str, Any] = {}
 
@@ -160,7 +161,8 @@ def better_fitting_robot(q: np.ndarray, qd: np.ndarray, current: np.ndarray, sta
         return None
     best = min(fits.values(), key=lambda fit: fit.error)
     own = fits[stated]
-    if best.robot == stated or own.error < STATED_FITS or best.error > CLEARLY_BETTER * own.error:
+    if (best.robot == stated or own.error < STATED_FITS or best.error > CLEARLY_BETTER * own.error
+            or best.error > OTHER_FITS):
         return None
     # the types about as good as the best (sizes of one family can be hard to tell apart)
     close = [fit.robot for fit in sorted(fits.values(), key=lambda fit: fit.error)
