@@ -37,10 +37,11 @@ class ReplayResult:
 
 
 def write_outputs(path: Path, names: tuple[str, ...], out: BatchOutput, rec: Any = None, *,
-                  fast: bool = True) -> int:
+                  fast: bool = True, robot: str | None = None) -> int:
     """Write the estimator outputs (and the inputs of ``rec`` when given) into a bag; message count.
 
-    ``fast=False`` serialises through rosbags (same bag, slower; for benchmarks).
+    ``fast=False`` serialises through rosbags (same bag, slower; for benchmarks). ``robot``: the
+    type recorded as bag metadata (``robot``).
     """
     from delan_ros.data.bags import (BagWriter, bool_stream, joint_state_stream,
                                      wrench_stream)
@@ -58,7 +59,7 @@ def write_outputs(path: Path, names: tuple[str, ...], out: BatchOutput, rec: Any
                 bool_stream(T.COLLISION, out.collision)]
     if out.wrench is not None:
         streams.append(wrench_stream(T.ESTIMATED_WRENCH, out.wrench))
-    with BagWriter(path, fast=fast) as bag:
+    with BagWriter(path, fast=fast, metadata={"robot": robot} if robot else None) as bag:
         bag.write_streams(out.stamps, streams)
         count = bag.count
     return count
@@ -177,7 +178,8 @@ def replay(bag: str | Path, model: str | Path | DynamicsModel | None, out_path: 
     warnings = [w for w in (robot_warning, core.effort_warning, core.model_warning, frame_warning,
                             refused) if w]
     with staged(out_path) as tmp_bag:  # the bag appears only with its report
-        write_outputs(tmp_bag, tuple(dyn.joint_names), out, rec if with_inputs else None)
+        write_outputs(tmp_bag, tuple(dyn.joint_names), out, rec if with_inputs else None,
+                      robot=dyn.robot)
         return _finish(out, rec, core, config, dyn, model, bag, out_path, t_start + check_s,
                        compute_s, source, plots, report_path, warnings)
 

@@ -40,7 +40,8 @@ def test_info_of_a_replay_bag_lists_every_topic_and_the_score(tmp_path, capsys):
     assert f"mean {rep['r2_mean']:.4f}" in text
     assert f"{rep['collision']['samples_flagged']} of {rep['samples']} samples flagged" in text
     assert "/delan/wrench range: fx" in text
-    assert "bag metadata: robot=ur10e" in _info(capsys, BAG)  # the input bag's robot
+    assert "bag metadata: robot=ur10e" in text  # replay records the robot in its output bag
+    assert "bag metadata: robot=ur10e" in _info(capsys, BAG)  # as the input bag does
 
 
 def test_info_summarises_outputs_it_did_not_write(tmp_path, capsys):
