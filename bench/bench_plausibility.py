@@ -4,7 +4,8 @@ Run:  OMP_NUM_THREADS=1 PYTHONPATH=. .venv/bin/python bench/bench_plausibility.p
 
 Reports the check's time in a fresh process (first call: builds the nine nominal models) and warm
 (later calls), beside the time to read the same bag in the same process (the baseline it must stay
-small against; target < 0.5 s per 60 s bag).
+small against; target < 0.5 s per 60 s bag); and warm on the bundled excitation bag, which has no
+slow samples (the full-dynamics fit).
 """
 
 from __future__ import annotations
@@ -45,7 +46,15 @@ def main() -> None:
         for _ in range(5):
             _refusal(rec)
         warm_s = (time.perf_counter() - start) / 5
+    # an excitation run without slow samples: the full-dynamics fit (bundled bag, no metadata)
+    moving = read_bag(Path(__file__).resolve().parents[1] / "bags" / "ur10e_test_same_slice.mcap")
+    moving.bag_metadata = {}
+    start = time.perf_counter()
+    for _ in range(5):
+        check_recording_robot(moving, "ur10e")
+    moving_s = (time.perf_counter() - start) / 5
     print(json.dumps({"samples": len(rec), "read_bag_s": round(read_s, 3),
+                      "moving_samples": len(moving), "moving_check_warm_s": round(moving_s, 3),
                       "check_first_s": round(first_s, 3), "check_warm_s": round(warm_s, 3),
                       "warning": warning, "machine": platform.processor() or platform.machine()},
                      indent=1))
