@@ -245,3 +245,13 @@ def test_nominal_replay_takes_the_robot_the_bag_records(sim_bag, tmp_path, capsy
     assert main(["replay", str(sim_bag), "--model", "nominal", "--out", str(tmp_path / "o.mcap"),
                  "--report", str(report)]) == 0, capsys.readouterr().err
     assert json.loads(report.read_text())["robot"] == "ur5e"
+
+
+def test_a_ur5e_model_on_the_bundled_bag_is_refused(tmp_path, capsys):
+    """Issue 20.3: a UR5e model on the bundled UR10e bag ran without a word (R2 0.58, 80.8 %
+    flagged); the bag now records its robot."""
+    if not UR10E_BAG.exists():
+        pytest.skip("no bundled bag")
+    assert main(["replay", str(UR10E_BAG), "--model", "nominal", "--robot", "ur5e", "--out",
+                 str(tmp_path / "o.mcap")]) == 1
+    assert "recorded on a ur10e, but the model / --robot is ur5e" in _one_error_line(capsys)
