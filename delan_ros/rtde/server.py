@@ -4,8 +4,8 @@ The server owns a controller clock that starts when the server is built and keep
 stream rate whether clients are connected or not: sample k has the controller ``timestamp``
 ``start_time + k / rate`` and the source row ``k % len(source)`` (with ``play_on_first_client``:
 ``(k - k0) % len(source)``, k0 the tick the first client starts streaming at, so that a recording
-of a served trajectory begins at its start, as the arm starts moving when the run is played). Like the real controller it always
-sends the newest sample, so a client (or a stopped server) that misses ticks sees a timestamp gap.
+of a served trajectory begins at its start, as the arm starts moving when the run is played).
+Like the real controller it always sends the newest sample, so a client (or a stopped server) that misses ticks sees a timestamp gap.
 Every loop is bounded by the server's stop event; it binds loopback by default.
 
 Usage as a fixture::
