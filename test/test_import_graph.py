@@ -14,6 +14,7 @@ LAYERS = (
     "__init__",
     "resources",    # files of the package (params, bags, models) found installed or in the tree
     "topics",       # topic names, message types, frames (CONTRACT)
+    "foxglove_layout",  # the Foxglove layout of those topics (docs/foxglove)
     "joint_names",
     "metrics",
     "robot",        # robot params and the Pinocchio model

@@ -14,11 +14,14 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
 
 from delan_ros.data.recording import Recording, RecordingError
+from delan_ros.robot.params import KNOWN_ROBOTS
+from delan_ros.robot.plausibility import (MIN_SAMPLES, ImplausibleRobotError, RobotMismatchError,
+                                          better_fitting_robot, robot_name)
 
 if TYPE_CHECKING:
     from delan_ros.data.wrench_frame import WrenchFrames
@@ -226,7 +229,6 @@ def load_recordings(paths: Sequence[str | Path], robot: str | Path,
     from delan_ros.data.bag_wrench import wrench_in_tool0
     from delan_ros.data.bags import read_bag
     from delan_ros.data.importers import import_csv
-    from delan_ros.robot.plausibility import check_recording_robot
 
     recs = []
     for path in paths:
@@ -317,3 +319,40 @@ def standard_split(name: str, root: str | Path) -> list[Path]:
     if missing or not files:
         raise FileNotFoundError(f"split '{name}': missing files {missing or 'all'}")
     return files
+
+
+def check_recording_robot(rec: Any, robot: str | Path, source: str | Path = "") -> None:
+    """Refuse a recording of another robot type: recorded in the bag, or (for a bag that does not
+    record its type) the one its currents clearly fit
+    (:func:`~delan_ros.robot.plausibility.better_fitting_robot`).
+
+    Raises:
+        RobotMismatchError: the bag's metadata names another robot than ``robot``.
+        ImplausibleRobotError: no recorded type, and the currents clearly fit another one.
+    """
+    stated = robot_name(robot)
+    recorded = rec.bag_metadata.get("robot")
+    where = source or rec.meta.get("source", "the bag")
+    if stated not in KNOWN_ROBOTS:  # a user's own params file: nothing to compare with
+        return None
+    if recorded is not None:
+        if recorded != stated:
+            raise RobotMismatchError(f"{where} was recorded on a {recorded}, but the model / --robot is "
+                                     f"{stated}: use a {recorded} model (or --robot {recorded})")
+        return None
+    if rec.meta.get("current_source") == "none" or len(rec) < MIN_SAMPLES:
+        return None
+    found = better_fitting_robot(rec.q, rec.qd, rec.current, stated, _accelerations(rec))
+    if found:
+        raise ImplausibleRobotError(f"{where}: {found[1]}: use a model of the robot the bag is "
+                                    f"from ({found[0]})")
+    return None
+
+
+def _accelerations(rec: Any) -> np.ndarray | None:
+    """qdd of a recording (:func:`joint_accelerations`); None when its
+    stamps are too few or irregular to filter."""
+    try:
+        return joint_accelerations(rec.stamps, rec.qd)
+    except (ValueError, ArithmeticError):
+        return None

@@ -64,14 +64,15 @@ def output_streams(names: tuple[str, ...], out: BatchOutput, rec: Any = None) ->
 
 
 def write_outputs(path: Path, names: tuple[str, ...], out: BatchOutput, rec: Any = None, *,
-                  fast: bool = True) -> int:
+                  fast: bool = True, robot: str | None = None) -> int:
     """Write the estimator outputs (and the inputs of ``rec`` when given) into a bag; message count.
 
-    ``fast=False`` serialises through rosbags (same bag, slower; for benchmarks).
+    ``fast=False`` serialises through rosbags (same bag, slower; for benchmarks). ``robot``: the
+    type recorded as bag metadata (``robot``).
     """
     from delan_ros.data.bags import BagWriter
 
-    with BagWriter(path, fast=fast) as bag:
+    with BagWriter(path, fast=fast, metadata={"robot": robot} if robot else None) as bag:
         bag.write_streams(out.stamps, output_streams(names, out, rec))
         count = bag.count
     return count
@@ -226,7 +227,7 @@ def replay(bag: str | Path, model: str | Path | DynamicsModel | None, out_path: 
     from delan_ros.data.bags import BagWriter, preload
     from delan_ros.data.outputs import check_writable
     from delan_ros.estimation.core import load_estimator_params
-    from delan_ros.robot.plausibility import check_recording_robot
+    from delan_ros.data.datasets import check_recording_robot
 
     bag, out_path = Path(bag), Path(out_path)
     if out_path.resolve() == bag.resolve():
@@ -261,7 +262,8 @@ def replay(bag: str | Path, model: str | Path | DynamicsModel | None, out_path: 
     first_event = len(core.detector.events)
     compute_s = 0.0
     keep = keep_output or plots is not None
-    with BagWriter(out_path) as writer:  # the bag appears only with its report (on close)
+    # the bag appears only with its report (on close)
+    with BagWriter(out_path, metadata={"robot": dyn.robot}) as writer:
         for rec in _chain(rec, pieces):
             rec = jumps.apply(rec)
             if not config.use_wrench:
@@ -382,7 +384,8 @@ def _finish(stats: ReplayStats, output: BatchOutput | None, events: list[Any], c
     if plots is not None and output is not None:
         from delan_ros.estimation.plots import plot_replay
 
-        report["plots"] = [str(p) for p in plot_replay(output, Path(plots))]
+        title = f"replay of {bag.name}, {Path(model_name).name}"
+        report["plots"] = [str(p) for p in plot_replay(output, Path(plots), dyn.joint_names, title)]
     if report_path is not None:
         write_text_atomic(report_path, json.dumps(report, indent=2) + "\n")
     return ReplayResult(report, output, out_path)

@@ -1,6 +1,7 @@
 """Which robot the data is from: every bag writer records the robot type in the bag metadata, readers
 return it, replay / evaluate / train / diagnose refuse a recorded mismatch with one ERROR line, and for
-bags without it the gravity plausibility check names the type the currents fit."""
+bags without it the gravity plausibility check refuses currents that clearly fit another type,
+naming it."""
 
 from __future__ import annotations
 
@@ -13,8 +14,8 @@ import yaml
 from delan_ros.cli import main
 from delan_ros.data.bags import read_bag, read_bag_metadata, write_recording
 from delan_ros.data.importers import import_csv
-from delan_ros.robot.plausibility import RobotMismatchError, check_recording_robot, gravity_fits, \
-    slow_samples
+from delan_ros.data.datasets import check_recording_robot
+from delan_ros.robot.plausibility import ImplausibleRobotError, RobotMismatchError, gravity_fits, slow_samples
 
 ROOT = Path(__file__).resolve().parents[2]
 UR10E_MODEL = ROOT / "trained_models" / "ur10e_delan_motor.pt"
@@ -55,11 +56,49 @@ def test_simulate_records_the_robot_in_every_format(tmp_path, fmt):
         assert records["delan_ros"] == {"robot": "ur3e"}
 
 
-def test_bags_without_metadata_read_as_before():
+@pytest.fixture
+def anonymous_ur10e_bag(tmp_path) -> Path:
+    """The bundled real UR10e bag rewritten without its robot (as an older or foreign recorder's)."""
     if not UR10E_BAG.exists():
         pytest.skip("no bundled bag")
     rec = read_bag(UR10E_BAG)
-    assert read_bag_metadata(UR10E_BAG) == {} and rec.bag_metadata == {}
+    rec.bag_metadata = {}
+    return write_recording(tmp_path / "anonymous" / "ur10e.mcap", rec)
+
+
+def test_bags_without_metadata_read_as_before(anonymous_ur10e_bag):
+    rec = read_bag(anonymous_ur10e_bag)
+    assert read_bag_metadata(anonymous_ur10e_bag) == {} and rec.bag_metadata == {}
+    assert len(rec) == 2500
+
+
+def _ur5_overlay(tmp_path: Path) -> Path:
+    """A model of a UR5: its nominal model as an overlay without effects."""
+    path = tmp_path / "ur5_model.yaml"
+    path.write_text("robot: ur5\neffects: {}\n")
+    return path
+
+
+@pytest.mark.parametrize("verb", ["replay", "evaluate"])
+@pytest.mark.parametrize("recorded", [True, False], ids=["bundled", "without_metadata"])
+def test_a_ur5_model_on_the_ur10e_bag_is_refused(anonymous_ur10e_bag, tmp_path, capsys, verb,
+                                                 recorded):
+    """Issue 23.5: today's main runs a UR5 model on the bundled UR10e bag (evaluate R2 0.197, 96.8 %
+    flagged, exit 0). Recorded robot: refused by the metadata; none recorded: by the dynamics fit
+    of the excitation run (it has no slow samples)."""
+    bag = UR10E_BAG if recorded else anonymous_ur10e_bag
+    out = tmp_path / "out"
+    if verb == "replay":
+        argv = ["replay", str(bag), "--model", "nominal", "--robot", "ur5", "--out", str(out / "o.mcap"),
+                "--report", str(out / "r.json")]
+    else:
+        argv = ["evaluate", str(_ur5_overlay(tmp_path)), str(bag), "--report", str(out / "r.json")]
+    assert main(argv) != 0
+    line = _one_error_line(capsys)
+    assert ("recorded on a ur10e" if recorded else "not ur5:") in line, line
+    if not recorded:
+        assert "ur10e" in _named(line, "ur5"), line
+    assert not out.exists()
 
 
 def test_import_records_the_robot(shared_dir, tmp_path):
@@ -131,9 +170,9 @@ def _strip_robot(rec):
     return rec
 
 
-def test_real_ur5e_currents_without_metadata_are_named(shared_dir, tmp_path, capsys):
+def test_real_ur5e_currents_without_metadata_are_refused(shared_dir, tmp_path, capsys):
     """A UR5e bag that does not record its robot (older delan_ros, another recorder), replayed with
-    the UR10e model: replay runs but warns by name."""
+    the UR10e model: refused with one error line naming the type the currents fit, nothing written."""
     if not UR10E_MODEL.exists():
         pytest.skip("no bundled model")
     rec, _ = import_csv(_ur5e_csv(shared_dir), "ur5e")
@@ -141,9 +180,25 @@ def test_real_ur5e_currents_without_metadata_are_named(shared_dir, tmp_path, cap
     assert read_bag_metadata(bag) == {}
     report = tmp_path / "r.json"
     assert main(["replay", str(bag), "--model", str(UR10E_MODEL), "--out", str(tmp_path / "o.mcap"),
-                 "--report", str(report)]) == 0
-    assert "these currents fit ur5e, not ur10e" in capsys.readouterr().out
-    assert any("these currents fit ur5e, not ur10e" in w for w in json.loads(report.read_text())["warnings"])
+                 "--report", str(report)]) != 0
+    assert "these currents fit ur5e, not ur10e" in _one_error_line(capsys)
+    assert not report.exists() and not (tmp_path / "o.mcap").exists()
+
+
+def _warning(rec, stated) -> str | None:
+    """The plausibility refusal's text (None when the recording passes)."""
+    try:
+        check_recording_robot(rec, stated)
+    except ImplausibleRobotError as error:
+        return str(error)
+    return None
+
+
+def _named(warning: str, stated: str) -> list[str]:
+    """The types a refusal says the currents fit (those about as good as the best, best first)."""
+    names, rest = warning.split("these currents fit ", 1)[1].split(", not ", 1)
+    assert rest.startswith(stated + ":"), warning
+    return names.split(" / ")
 
 
 @pytest.mark.parametrize("name", ["recorded_data.csv", "Demonstraiton_of_trajectory_May_17_fast.csv",
@@ -154,7 +209,7 @@ def test_real_ur5e_gravity_fits_ur5e_best(shared_dir, name):
     fits = gravity_fits(rec.q[idx], rec.current[idx])
     assert idx.size >= 100 and fits[0].robot == "ur5e", fits[:3]
     assert check_recording_robot(_strip_robot(rec), "ur5e") is None
-    assert "fit ur5e, not ur10e" in check_recording_robot(rec, "ur10e")
+    assert _named(_warning(rec, "ur10e"), "ur10e")[0] == "ur5e"
 
 
 def test_real_ur10e_data_raises_no_false_alarm(ur10e_real):
@@ -176,8 +231,26 @@ def test_simulated_types_are_told_apart(tmp_path):
                      "realistic", "--no-progress", "--seed", "3"]) == 0
         rec = _strip_robot(read_bag(next(out.glob("*.mcap")), robot=robot))
         assert check_recording_robot(rec, robot) is None
-        warning = check_recording_robot(rec, stated)
+        warning = _warning(rec, stated)
         if warning is not None:
-            assert f"fit {robot}, not {stated}" in warning, warning
+            assert robot in _named(warning, stated), warning
             named += 1
     assert named >= 3
+
+
+def test_nominal_replay_takes_the_robot_the_bag_records(sim_bag, tmp_path, capsys):
+    """No model to take the robot from: the bag's (a UR5e), not the default UR10e."""
+    report = tmp_path / "r.json"
+    assert main(["replay", str(sim_bag), "--model", "nominal", "--out", str(tmp_path / "o.mcap"),
+                 "--report", str(report)]) == 0, capsys.readouterr().err
+    assert json.loads(report.read_text())["robot"] == "ur5e"
+
+
+def test_a_ur5e_model_on_the_bundled_bag_is_refused(tmp_path, capsys):
+    """Issue 20.3: a UR5e model on the bundled UR10e bag ran without a word (R2 0.58, 80.8 %
+    flagged); the bag now records its robot."""
+    if not UR10E_BAG.exists():
+        pytest.skip("no bundled bag")
+    assert main(["replay", str(UR10E_BAG), "--model", "nominal", "--robot", "ur5e", "--out",
+                 str(tmp_path / "o.mcap")]) == 1
+    assert "recorded on a ur10e, but the model / --robot is ur5e" in _one_error_line(capsys)
