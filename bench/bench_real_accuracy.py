@@ -1,7 +1,8 @@
 """Accuracy of every Table-1 model on the real UR10e data (shared/data/ur10e_real, standard split).
 
 Trains each model with its defaults (exactly what ``delan train`` does) on the ``train`` split and
-evaluates it on ``test_same`` and ``test_ptp``; the nominal rigid-body model is the reference row.
+evaluates it on ``test_same``, ``test_ptp`` and the static poses p1-p10 of validation_data (all
+held out); the nominal rigid-body model is the reference row.
 Writes a JSON report and a markdown table (docs/models.md quotes them).
 
     OMP_NUM_THREADS=1 python bench/bench_real_accuracy.py --shared ../shared --out /tmp/zoo \
@@ -40,6 +41,8 @@ def main() -> None:
     root = args.shared / "data" / "ur10e_real"
     train = load_dataset(standard_split("train", root), "ur10e")
     tests = {name: load_dataset(standard_split(name, root), "ur10e") for name in ("test_same", "test_ptp")}
+    static = [root / "validation_data" / f"ur-20_01_17-p{k}.csv" for k in range(1, 11)]
+    tests["static_p1_p10"] = load_dataset(static, "ur10e")  # held out: ten poses at rest (current RMSE)
     report: dict = {"models": {}}
     if args.report.exists():  # add to an earlier run (models trained one at a time)
         report = json.loads(args.report.read_text())
@@ -61,8 +64,10 @@ def main() -> None:
                      samples_per_second=result.metrics["samples_per_second"],
                      validation_r2_mean=result.metrics["validation"]["r2_mean"])
         report["models"][name] = entry
+        rmse = " ".join(f"{v:.3f}" for v in entry["static_p1_p10"]["rmse"])
         print(f"{name}: test_same {entry['test_same']['r2_mean']:.4f}  test_ptp "
-              f"{entry['test_ptp']['r2_mean']:.4f}  ({seconds:.0f} s, {entry['epochs']} epochs)", flush=True)
+              f"{entry['test_ptp']['r2_mean']:.4f}  static p1-p10 RMSE [A] {rmse}  ({seconds:.0f} s, "
+              f"{entry['epochs']} epochs)", flush=True)
         args.report.parent.mkdir(parents=True, exist_ok=True)
         args.report.write_text(json.dumps(report, indent=2))
     from delan_ros.training.evaluation import EvalResult

@@ -288,8 +288,9 @@ class FastPredictor:
 
     # -- prediction ------------------------------------------------------------------------------
     def predict(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, wrench: np.ndarray | None,
-                z: np.ndarray | None) -> Prediction:
-        """Prediction for validated (N, n) float64 inputs (z: presliding state or None)."""
+                z: np.ndarray | None, states: dict[str, np.ndarray] | None = None) -> Prediction:
+        """Prediction for validated (N, n) float64 inputs (z: presliding state or None; states: the
+        stateful terms' states, see :mod:`delan_ros.models.terms`, or None)."""
         P, n, m = self.P, self.n, self.m
         N = q.shape[0]
         use_kin = wrench is not None and self.spec.external != "none"
@@ -297,7 +298,7 @@ class FastPredictor:
         if self.nominal_rigid or (use_kin and self.nominal_kin != "none"):
             nom = self.nominal(q, qd, self.nominal_kin if use_kin else "none")
         if N == 1 and self.stack is not None:
-            return self._predict_one(q, qd, qdd, wrench if use_kin else None, z, nom)
+            return self._predict_one(q, qd, qdd, wrench if use_kin else None, z, nom, states)
         # value and the rate along qd (forward mode), dV/dq and the quadratic term (reverse mode)
         dtype = np.float32 if self.batch_float32 and N >= FLOAT32_MIN_BATCH else np.float64
         X = np.empty((2, N, 2 * n), dtype=dtype)
@@ -350,7 +351,7 @@ class FastPredictor:
         else:
             friction = np.zeros((N, n))
         for term in self.additive_terms:
-            friction = friction + term.torque(np, P, q, qd, qdd, None)
+            friction = friction + term.torque(np, P, q, qd, qdd, states)
         if use_kin:
             external = self._external(X[:1], c, s, wrench, nom, None)
         else:
@@ -361,7 +362,8 @@ class FastPredictor:
                           c=cor, g=g)
 
     def _predict_one(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, wrench: np.ndarray | None,
-                     z: np.ndarray | None, nom: dict[str, np.ndarray] | None) -> Prediction:
+                     z: np.ndarray | None, nom: dict[str, np.ndarray] | None,
+                     states: dict[str, np.ndarray] | None = None) -> Prediction:
         """:meth:`predict` for one sample (1, n): forward mode in all n directions, fewest numpy calls."""
         n, m = self.n, self.m
         v = qd[0]
@@ -406,7 +408,7 @@ class FastPredictor:
         else:
             friction = np.zeros((1, n))
         for term in self.additive_terms:
-            friction = friction + term.torque(np, self.P, q, qd, qdd, None)
+            friction = friction + term.torque(np, self.P, q, qd, qdd, states)
         if wrench is None:
             external = np.zeros((1, n))
         else:

@@ -47,6 +47,7 @@ class TrainedModel:
         self.drive_gain = np.asarray(net.drive_gain(np, self.P), dtype=np.float64).copy()
         self.delta = np.full(net.n, net.config.presliding_delta)
         self.play = float(net.config.presliding_play)  # play width on q before z [rad]
+        self.memory_terms = [t for t in net.model_terms if getattr(t, "stateful", False)]
         self.fast = None  # fused inference path (delan_ros.models.fast), None: reference path only
         if fast.supports(net):
             self.fast = fast.FastPredictor(net, self.P, self.drive_gain, self.prior_model)
@@ -77,47 +78,82 @@ class TrainedModel:
             self.fast.batch_float32 = bool(value)
 
     def reset_state(self) -> None:
-        """Forget the motion history (presliding state back to 0)."""
+        """Forget the motion history (presliding and friction-memory states back to 0)."""
         self._q_prev: np.ndarray | None = None
         self._z_prev: np.ndarray | None = None
+        self._memory_prev: list[np.ndarray | None] = [None] * len(self.memory_terms)
+
+    @property
+    def stateful(self) -> bool:
+        """True when predictions depend on the motion history (call :meth:`reset_state` between runs)."""
+        return self.uses_presliding or bool(self.memory_terms)
+
+    def _played(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """(played positions of q, the played position before q[0] or None), continuing the stored path."""
+        q_prev = self._q_prev
+        if self.play > 0:
+            if q.shape[0] == 1 and q_prev is not None:  # the play operator's one step
+                qe = np.minimum(np.maximum(q_prev, q - self.play), q + self.play)
+            else:
+                qe = play_operator(q, self.play, q_prev=q_prev)
+        else:
+            qe = q
+        self._q_prev = qe[-1].copy()
+        return qe, q_prev
 
     def presliding(self, q: np.ndarray, trajectory: np.ndarray | None = None) -> np.ndarray:
         """Presliding state of consecutive rows q (N, n), continuing from the stored state."""
-        if q.shape[0] == 1 and self._q_prev is not None and trajectory is None:  # streaming fast path
-            qe = q[0]
-            if self.play > 0:  # the play operator's one step
-                qe = np.minimum(np.maximum(self._q_prev, qe - self.play), qe + self.play)
-            dq = qe - self._q_prev
-            s = np.sign(dq)
-            z = (s + (self._z_prev - s) * np.exp(-np.abs(dq) / self.delta))[None]
-            self._q_prev, self._z_prev = qe.copy(), z[0]
-            return z
-        if self.play > 0:  # _q_prev holds the played position of the last sample
-            q = play_operator(q, self.play, q_prev=self._q_prev, trajectory=trajectory)
-        z = presliding_state(q, self.delta, q_prev=self._q_prev, z_prev=self._z_prev,
-                             trajectory=trajectory)
-        self._q_prev, self._z_prev = q[-1].copy(), z[-1].copy()
+        if trajectory is not None:  # whole trajectories: no streaming state
+            qe = play_operator(q, self.play, trajectory=trajectory) if self.play > 0 else q
+            return presliding_state(qe, self.delta, trajectory=trajectory)
+        z, _ = self._states(q)
         return z
+
+    def _states(self, q: np.ndarray) -> tuple[np.ndarray | None, dict[str, np.ndarray] | None]:
+        """(presliding z, the stateful terms' states) of consecutive rows q, continuing the stored
+        history; both integrate the same played path."""
+        qe, q_prev = self._played(q)
+        z = None
+        if self.uses_presliding:
+            if q.shape[0] == 1 and q_prev is not None:  # streaming fast path
+                dq = qe[0] - q_prev
+                s = np.sign(dq)
+                z = (s + (self._z_prev - s) * np.exp(-np.abs(dq) / self.delta))[None]
+            else:
+                z = presliding_state(qe, self.delta, q_prev=q_prev, z_prev=self._z_prev)
+            self._z_prev = z[-1].copy()
+        states = None
+        if self.memory_terms:
+            from delan_ros.models.terms.friction_memory import STATE_KEY
+
+            states = {}
+            for k, term in enumerate(self.memory_terms):
+                zm = term.state(self.P, qe, q_prev, self._memory_prev[k])
+                self._memory_prev[k] = zm[-1].copy()
+                states[STATE_KEY] = zm
+        return z, states
 
     def predict(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                 wrench: np.ndarray | None = None, *, z: np.ndarray | None = None,
-                qdd_motor: np.ndarray | None = None) -> Prediction:
+                qdd_motor: np.ndarray | None = None, memory: np.ndarray | None = None) -> Prediction:
         """Predicted current [A] and torque split for (6,) or (N, 6) inputs.
 
         Args:
             q, qd, qdd: joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
             wrench: environment wrench on the flange in tool0 [N, N m] (used by jf / kf models).
-            z: presliding state (N, 6); None: integrated from q (streaming, see module doc).
+            z: presliding state (N, 6); memory: friction-memory state (N, 6) of the stateful term
+                (:mod:`delan_ros.models.terms.friction_memory`). Both None: integrated from q,
+                continuing the stored history (streaming, see module doc); else the caller's
+                (a missing memory state is 0) and the stored history is left as it is.
             qdd_motor: raw forward-difference accelerations [rad/s^2]
                 (:func:`delan_ros.models.motor.motor_acceleration`, offline only); None: the
                 rotor term is left out (streaming).
         """
-        q, qd, qdd, wrench, z, qdd_motor = as_batch(q, qd, qdd, wrench, z, qdd_motor)
-        if self.uses_presliding and z is None:
-            z = self.presliding(q)
+        q, qd, qdd, wrench, z, qdd_motor, memory = as_batch(q, qd, qdd, wrench, z, qdd_motor, memory)
+        z, states = self._history(q, z, memory)
         if self.fast is None:
-            return self._predict_reference(q, qd, qdd, wrench, z, qdd_motor)
-        pred = self.fast.predict(q, qd, qdd, wrench if self.uses_wrench else None, z)
+            return self._predict_reference(q, qd, qdd, wrench, z, qdd_motor, states)
+        pred = self.fast.predict(q, qd, qdd, wrench if self.uses_wrench else None, z, states)
         rotor = None if qdd_motor is None else self.net.rotor_torque(np, self.P, qdd, qdd_motor)
         if rotor is None:  # additive: outside the fused path
             return pred
@@ -126,17 +162,34 @@ class TrainedModel:
 
     def predict_reference(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                           wrench: np.ndarray | None = None, *, z: np.ndarray | None = None,
-                          qdd_motor: np.ndarray | None = None) -> Prediction:
+                          qdd_motor: np.ndarray | None = None, memory: np.ndarray | None = None
+                          ) -> Prediction:
         """:meth:`predict` through the generic :meth:`ZooModel.terms` (the reference of the fast path)."""
-        q, qd, qdd, wrench, z, qdd_motor = as_batch(q, qd, qdd, wrench, z, qdd_motor)
-        if self.uses_presliding and z is None:
-            z = self.presliding(q)
-        return self._predict_reference(q, qd, qdd, wrench, z, qdd_motor)
+        q, qd, qdd, wrench, z, qdd_motor, memory = as_batch(q, qd, qdd, wrench, z, qdd_motor, memory)
+        z, states = self._history(q, z, memory)
+        return self._predict_reference(q, qd, qdd, wrench, z, qdd_motor, states)
+
+    def _history(self, q: np.ndarray, z: np.ndarray | None, memory: np.ndarray | None
+                 ) -> tuple[np.ndarray | None, dict[str, np.ndarray] | None]:
+        """The presliding z and the stateful terms' states of q: integrated from the stored history
+        when neither is given; otherwise the caller's (a missing memory state is 0), history untouched."""
+        if not self.stateful:
+            return z, None
+        if z is None and memory is None:
+            return self._states(q)
+        if not self.memory_terms:
+            return z, None
+        from delan_ros.models.terms.friction_memory import STATE_KEY
+
+        return z, {STATE_KEY: np.zeros_like(q) if memory is None else memory}
 
     def _predict_reference(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                            wrench: np.ndarray | None, z: np.ndarray | None,
-                           qdd_motor: np.ndarray | None = None) -> Prediction:
+                           qdd_motor: np.ndarray | None = None,
+                           states: dict[str, np.ndarray] | None = None) -> Prediction:
         nominal = self._nominal(q, qd)
+        if states:
+            nominal = {**(nominal or {}), **states}
         out = self.net.terms(np, self.P, q, qd, qdd, wrench if self.uses_wrench else None, z, nominal,
                              qdd_motor)
         n, dof = q.shape

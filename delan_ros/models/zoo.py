@@ -49,6 +49,8 @@ class ModelConfig:
     #                        the nominal prior (models/terms/inertial.py; model files keep theirs)
     stribeck: bool = True  # motor models: Stribeck breakaway friction per joint (models/terms/friction.py)
     velocity_asymmetry: bool = True  # motor models: Coulomb level per direction of motion (same module)
+    friction_memory: bool = True  # motor models: Dahl friction with memory, c and x0 learned, a state
+    #                               carried along the path (models/terms/friction_memory.py)
     blackbox_skip: str = "coulomb"  # delan-ffnn / smm-c black box = MLP(x) + W x_skip, W started from
     #                                 least squares: coulomb: x_skip = [x, tanh(qd / 0.01)]; linear:
     #                                 x_skip = x; none: MLP only (model files from before the skip)

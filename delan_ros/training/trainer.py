@@ -84,6 +84,34 @@ def _rows(data: dict[str, torch.Tensor], idx: torch.Tensor) -> dict[str, torch.T
     return {k: v[idx] for k, v in data.items()}
 
 
+def _memory_terms(net: ZooModel) -> list[Any]:
+    return [term for term in net.model_terms if getattr(term, "stateful", False)]
+
+
+def _sequences(ds: Dataset, net: ZooModel) -> list[dict[str, torch.Tensor]]:
+    """Per stateful term, its per-sample data along the ordered trajectories of ``ds`` (torch)."""
+    out = []
+    for term in _memory_terms(net):
+        data = term.sequence_data(net, ds.q, ds.trajectory)
+        out.append({k: torch.as_tensor(np.ascontiguousarray(v)) if k != "x0_scale" else v
+                    for k, v in data.items()})
+    return out
+
+
+def _with_states(net: ZooModel, P: dict[str, torch.Tensor], sequences: list[dict[str, torch.Tensor]],
+                 b: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The batch with the stateful terms' states of its rows (``b["row"]``): each state is scanned
+    along the whole ordered set first (causal, differentiable), so every row sees its full history."""
+    from delan_ros.models.terms.friction_memory import STATE_KEY
+
+    if not sequences:
+        return b
+    b = dict(b)
+    for term, seq in zip(_memory_terms(net), sequences):
+        b["nom_" + STATE_KEY] = term.sequence_state(P, seq, b["row"])
+    return b
+
+
 def fit_nominal_prior(net: ZooModel, robot: RobotModel, q_data: np.ndarray, steps: int, *,
                       seed: int = 0, rigid: bool = True, kinematics: bool = True,
                       batch: int = 256) -> dict[str, float]:
@@ -208,7 +236,12 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
     data = FitData(qd, qdd, tau_rb, z[idx] if z is not None else None, a_hf)
     columns = [np.stack(head.least_squares_columns(net, P, j, data), 1) for j in range(net.n)]
     fitted = [term for term in net.model_terms if hasattr(term, "least_squares")]
-    term_columns = [term.least_squares(net, robot, q, qd, qdd) for term in fitted]
+    with torch.no_grad():  # the stateful terms' states at their starting parameters, along the trajectories
+        states = {id(term): term.sequence_state(net.torch_params(), seq).numpy()[idx]
+                  for term, seq in zip(_memory_terms(net), _sequences(ds, net))}
+    term_columns = [term.least_squares(net, robot, q, qd, qdd, state=states[id(term)])
+                    if id(term) in states else term.least_squares(net, robot, q, qd, qdd)
+                    for term in fitted]
     term_bounds = [term.least_squares_bounds(net) if hasattr(term, "least_squares_bounds") else
                    (np.full(c.shape[2], -np.inf), np.full(c.shape[2], np.inf))
                    for term, c in zip(fitted, term_columns)]
@@ -227,6 +260,13 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
             head.set_least_squares(net, P, j, x, coefs)
     for term, x in zip(fitted, term_solution if term_columns else []):
         coefs.update(term.set_least_squares(net, x))
+    seqs = dict(zip((id(t) for t in _memory_terms(net)), _sequences(ds, net)))
+    for term, x, A in zip(fitted, term_solution if term_columns else [], term_columns):
+        if id(term) in seqs and hasattr(term, "refine_least_squares"):  # its length from a grid
+            fit = np.stack([columns[j] @ solution[j] for j in range(net.n)], 1)
+            fit = fit + sum(c @ t for c, t in zip(term_columns, term_solution)) - A @ x
+            seq = {k: v.numpy() if torch.is_tensor(v) else v for k, v in seqs[id(term)].items()}
+            coefs.update(term.refine_least_squares(net, seq, idx, target - fit))
     log.info("friction least-squares initialisation: %s", coefs)
     return coefs
 
@@ -388,6 +428,8 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     delta = config.model_config.presliding_delta
     tr = _tensors(train_ds, net, delta, robot)
     va = _tensors(val_ds, net, delta, robot)
+    seq_tr, seq_va = _sequences(train_ds, net), _sequences(val_ds, net)  # stateful terms
+    tr["row"], va["row"] = torch.arange(len(train_ds)), torch.arange(len(val_ds))
     n_all = len(train_ds)
     if config.data_fraction < 1:
         keep = np.random.default_rng(config.seed).permutation(n_all)[:max(1, int(config.data_fraction * n_all))]
@@ -425,8 +467,9 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
         logs_sum: dict[str, float] = {}
         n_batches = 0
         for start in range(0, n_train, config.batch_size):
-            b = _rows(tr, perm[start:start + config.batch_size])
-            loss, logs = total_loss(_terms(net, net.torch_params(), b), b, weight, config.lam)
+            P = net.torch_params()
+            b = _with_states(net, P, seq_tr, _rows(tr, perm[start:start + config.batch_size]))
+            loss, logs = total_loss(_terms(net, P, b), b, weight, config.lam)
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -434,7 +477,7 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
             n_batches += 1
             for k, v in logs.items():
                 logs_sum[k] = logs_sum.get(k, 0.0) + v
-        val = evaluate_loss(net, va, weight, config.lam)
+        val = evaluate_loss(net, va, weight, config.lam, seq_va)
         sched.step(val["loss"])
         row = {"epoch": epoch, "train_loss": logs_sum["loss"] / n_batches, "val_loss": val["loss"],
                "val_current": val["current"]}
@@ -478,11 +521,15 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
 
 @torch.no_grad()
 def evaluate_loss(net: ZooModel, data: dict[str, torch.Tensor], weight: torch.Tensor, lam: float,
-                  chunk: int = 4096) -> dict[str, float]:
-    """Loss terms over a whole tensor set (no gradients), sample-weighted mean of the chunks."""
+                  sequences: list[dict[str, torch.Tensor]] | None = None, chunk: int = 4096
+                  ) -> dict[str, float]:
+    """Loss terms over a whole tensor set (no gradients), sample-weighted mean of the chunks
+    (``sequences``: the stateful terms' data of the same ordered set, see :func:`_sequences`)."""
     net.eval()
     n = data["q"].shape[0]
     P = net.torch_params()
+    if sequences:
+        data = _with_states(net, P, sequences, {**data, "row": torch.arange(n)})
     acc: dict[str, float] = {}
     for start in range(0, n, chunk):
         b = {k: v[start:start + chunk] for k, v in data.items()}

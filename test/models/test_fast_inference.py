@@ -86,16 +86,22 @@ def test_fast_path_equals_reference(name: str, config: str, robot) -> None:
         q, qd, qdd = rng.normal(size=(n, 6)) * 1.5, rng.normal(size=(n, 6)), rng.normal(size=(n, 6)) * 3
         wrench = rng.normal(size=(n, 6)) * 20
         z = np.tanh(rng.normal(size=(n, 6)))
+        mem = np.tanh(rng.normal(size=(n, 6)))  # the friction-memory state (motor models)
         for w in (None, wrench):
-            ref = model.predict_reference(q, qd, qdd, w, z=z)
+            ref = model.predict_reference(q, qd, qdd, w, z=z, memory=mem)
             model.batch_float32 = False
-            _assert_same(model.predict(q, qd, qdd, w, z=z), ref)
+            _assert_same(model.predict(q, qd, qdd, w, z=z, memory=mem), ref)
             model.batch_float32 = True  # the default: large batches in float32
-            _assert_same(model.predict(q, qd, qdd, w, z=z), ref, TOL if n < fast.FLOAT32_MIN_BATCH else F32_TOL)
+            _assert_same(model.predict(q, qd, qdd, w, z=z, memory=mem), ref,
+                         TOL if n < fast.FLOAT32_MIN_BATCH else F32_TOL)
             if w is not None and MODELS[name].uses_wrench:
                 assert np.abs(ref.tau_external).min() > 0
-        one = model.predict(q[0], qd[0], qdd[0], wrench[0], z=z[:1])  # (6,) inputs
-        _assert_same(one, model.predict_reference(q[:1], qd[:1], qdd[:1], wrench[:1], z=z[:1]))
+            if model.memory_terms:  # the state enters the torque
+                other = model.predict_reference(q, qd, qdd, w, z=z, memory=-mem)
+                assert np.abs(other.tau_friction - ref.tau_friction).min() > 0
+        one = model.predict(q[0], qd[0], qdd[0], wrench[0], z=z[:1], memory=mem[:1])  # (6,) inputs
+        _assert_same(one, model.predict_reference(q[:1], qd[:1], qdd[:1], wrench[:1], z=z[:1],
+                                                  memory=mem[:1]))
 
 
 def test_models_without_a_fused_path_predict_consistently(robot) -> None:

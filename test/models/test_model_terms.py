@@ -38,11 +38,11 @@ def _net(name: str, robot, **config) -> ZooModel:
 def test_which_models_carry_the_term(robot) -> None:
     for name in ("delan-motor", "delan-mkf", "delan-mjf"):
         assert [t.name for t in active_terms(_net(name, robot).spec, ModelConfig())] == \
-            ["inertial", "stribeck", "velocity_asymmetry"]
+            ["inertial", "stribeck", "velocity_asymmetry", "friction_memory"]
     for name in ("delan", "delan-kf", "ffnn", "lnn"):
         assert not _net(name, robot).model_terms
-    assert [t.name for t in _net("delan-mkf", robot, inertial=False, stribeck=False).model_terms] == \
-        ["velocity_asymmetry"]
+    assert [t.name for t in _net("delan-mkf", robot, inertial=False, stribeck=False,
+                                 friction_memory=False).model_terms] == ["velocity_asymmetry"]
     assert "inertial" not in [t.name for t in _net("delan-mkf", robot, prior="none").model_terms]
 
 

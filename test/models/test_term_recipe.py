@@ -55,7 +55,8 @@ def test_a_toy_term_added_through_the_recipe(monkeypatch, tmp_path: Path) -> Non
     ds.current = ds.current + SPRING * ds.q / robot.params.drive_gain
     config = TrainConfig(model="delan-motor", epochs=2, progress=False)
     model = train_model(ds, config, robot).model
-    assert [t.name for t in model.net.model_terms] == ["inertial", "stribeck", "velocity_asymmetry", "spring"]
+    assert [t.name for t in model.net.model_terms] == ["inertial", "stribeck", "velocity_asymmetry",
+                                                       "friction_memory", "spring"]
     fit = model.meta["metrics"]["friction_init"]["spring"]
     assert fit[0] == pytest.approx(SPRING[0], rel=0.05)  # found by the least-squares start
     assert max(abs(v) for v in fit[1:]) < 0.1 * SPRING[0]

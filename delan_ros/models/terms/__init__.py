@@ -28,6 +28,13 @@ and one of two inference paths:
   (``FastPredictor.additive_terms``); an optional ``cache(P)`` adds its parameter-only factors to
   the inference parameters once.
 
+A **stateful** additive term (``stateful = True``, e.g. friction with memory) also has
+``sequence_data(net, q, trajectory)`` / ``sequence_state(P, data)`` (its state along the ordered
+training set, torch, recomputed every optimiser step so the gradient reaches its parameters) and
+``state(P, q_played, q_prev, z_prev)`` (numpy, streaming); its ``torque`` reads the state from
+``nominal[STATE_KEY]``. :class:`~delan_ros.models.trained.TrainedModel` carries the state between
+calls and resets it in ``reset_state()``.
+
 :data:`TERMS` is the registry; :func:`active_terms` picks a model's terms in registry order.
 """
 
@@ -36,9 +43,10 @@ from __future__ import annotations
 from typing import Any
 
 from delan_ros.models.terms.friction import StribeckTerm, VelocityAsymmetryTerm
+from delan_ros.models.terms.friction_memory import FrictionMemoryTerm
 from delan_ros.models.terms.inertial import InertialTerm
 
-TERMS: list[Any] = [InertialTerm(), StribeckTerm(), VelocityAsymmetryTerm()]
+TERMS: list[Any] = [InertialTerm(), StribeckTerm(), VelocityAsymmetryTerm(), FrictionMemoryTerm()]
 
 
 def active_terms(spec: Any, config: Any) -> list[Any]:
