@@ -240,6 +240,8 @@ class EstimatorCore:
         self.set_gravity(np.array(cfg.gravity))
         self.set_payload(cfg.payload_mass, np.array(cfg.payload_com))
         self._last_ns: int | None = None
+        if callable(getattr(model, "reset_state", None)):  # a stateful model starts without history
+            model.reset_state()
         self._check_num = 0.0
         self._check_den = 0.0
         self._check_n = 0

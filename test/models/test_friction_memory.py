@@ -197,3 +197,31 @@ def test_sequence_state_gradient_reaches_x0() -> None:
     np.testing.assert_allclose(z.detach().numpy(), exact, atol=1e-12)
     np.testing.assert_allclose(raw.grad.numpy(), w.sum(0), rtol=1e-10)
     assert inverse_softplus(1.0) > 0
+
+
+def test_estimator_core_carries_the_state_streaming_equals_batch_and_resets_on_gaps(trained) -> None:
+    from delan_ros.estimation.core import EstimatorConfig, EstimatorCore
+    from delan_ros.estimation.sync import SyncedSample
+
+    robot, test, models = trained
+    model = models[True]
+    model.batch_float32 = False
+    n = 500
+    q, qd, cur = test.q[:n], test.qd[:n], test.current[:n]
+    stamps = (np.arange(n) * 10_000_000).astype(np.int64)  # 100 Hz (the data is 50 Hz: same for both)
+    stamps[300:] += 500_000_000  # a 0.5 s gap: the estimator restarts there
+    cfg = EstimatorConfig(latency_samples=0, rate_hz=100.0)
+    batch = EstimatorCore(model, cfg).process_batch(stamps, q, qd, cur)
+    core = EstimatorCore(model, cfg)
+    streamed = np.array([core.process(SyncedSample(int(stamps[k]), q[k], qd[k], cur[k], "motor_currents",
+                                                   None)).predicted_current for k in range(n)])
+    np.testing.assert_allclose(streamed, batch.predicted_current, atol=1e-9)
+    # offline: the model on each part from a fresh state, with the estimator's accelerations
+    offline = []
+    for a, b in ((0, 300), (300, n)):
+        model.reset_state()
+        offline.append(model.predict(q[a:b], qd[a:b], batch.qdd[a:b]).current)
+    np.testing.assert_allclose(batch.predicted_current, np.concatenate(offline), atol=1e-9)
+    model.reset_state()
+    no_reset = model.predict(q, qd, batch.qdd).current  # the state carried across the gap
+    assert np.abs(no_reset[300:310] - batch.predicted_current[300:310]).max() > 1e-3
