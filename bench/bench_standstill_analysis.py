@@ -12,7 +12,10 @@ ptp run (test_ptp), test_same and the joint-wise runs. Findings (docs/models.md,
 3. ``standstill_direction.png``: the standstill residual against the direction the joint arrived from;
 4. ``standstill_hysteresis.png``: friction current against the travel since the last reversal (joint-wise
    runs), with Dahl curves of several lengths x0 (what chooses the memory law);
-5. ``standstill_static_spectrum.png``: the spectrum of the residual at rest (no controller dither line).
+5. ``standstill_static_spectrum.png``: the spectrum of the residual at rest (no controller dither line);
+
+and the held-out gain of standstill features (Dahl states of several lengths, Maxwell-slip elements,
+a Dahl state relaxing in time, gravity-proportional holding) fitted on the train residual.
 
     OMP_NUM_THREADS=1 PYTHONPATH=. python bench/bench_standstill_analysis.py --shared ../shared \
         --model trained_models/ur10e_delan_motor.pt --figures docs/figures --report /tmp/still.json
@@ -205,6 +208,53 @@ def spectrum(ds, res, figures: Path) -> dict:
     return out
 
 
+def _features(ds, robot) -> dict[str, np.ndarray]:
+    """Candidate standstill features (N, n, k) of a dataset, each computed causally along its runs."""
+    from delan_ros.models.motor import play_operator
+    from delan_ros.models.terms.friction_memory import affine_scan, memory_state, path_increments
+
+    start = np.r_[True, np.diff(ds.trajectory) != 0]
+    played = play_operator(ds.q, 1.5e-4, trajectory=ds.trajectory)
+    dq = path_increments(ds.q, 1.5e-4, ds.trajectory)
+    dahl = lambda x0: memory_state(dq, np.full(6, x0), start)[0]  # noqa: E731
+    def maxwell(w):  # one Maxwell-slip element of breakaway displacement w, normalised to [-1, 1]
+        return (played - play_operator(played, w, trajectory=ds.trajectory)) / w
+    def relaxing(x0, tau):  # Dahl state that also decays in time at exp(-dt / tau)
+        A = np.exp(-np.abs(dq) / x0)
+        decay = np.exp(-0.01 / tau)
+        A[start] = 0.0
+        return affine_scan(A * decay, (1 - A) * np.sign(dq) * decay)
+    g = robot.gravity_batch(ds.q) / robot.params.drive_gain
+    return {
+        "Dahl, x0 = 2 mrad": dahl(2e-3)[..., None],
+        "Dahl, x0 = 10 mrad": dahl(1e-2)[..., None],
+        "Dahl bank, x0 = 2, 10, 30, 100 mrad": np.stack([dahl(x) for x in (2e-3, 1e-2, 3e-2, 1e-1)], -1),
+        "Maxwell-slip, 6 elements 0.3-100 mrad": np.stack([maxwell(w) for w in
+                                                          (3e-4, 1e-3, 3e-3, 1e-2, 3e-2, 1e-1)], -1),
+        "Dahl relaxing in time, x0 = 0.5 mrad, tau = 1 s": relaxing(5e-4, 1.0)[..., None],
+        "Dahl relaxing in time, x0 = 5 mrad, tau = 3 s": relaxing(5e-3, 3.0)[..., None],
+        "gravity x rest (load-dependent holding)": (g * (1 - np.abs(np.tanh(ds.qd / 0.005))))[..., None],
+    }
+
+
+def feature_fits(data: dict, robot) -> dict:
+    """Per joint least squares of the *train* residual on each feature set, scored held out."""
+    feats = {name: _features(data[name][0], robot) for name in ("train", "test_same", "test_ptp", "static")}
+    out = {}
+    for key in feats["train"]:
+        ds, res, _ = data["train"]
+        W = [np.linalg.lstsq(feats["train"][key][:, j], res[:, j], rcond=None)[0] for j in range(6)]
+        row = {}
+        for name in ("test_same", "test_ptp", "static"):
+            ds, res, _ = data[name]
+            fit = np.stack([feats[name][key][:, j] @ W[j] for j in range(6)], 1)
+            left = res - fit
+            row[name] = {"r2_mean": float(np.mean(1 - (left ** 2).mean(0) / ds.current.var(0))),
+                         "rmse": np.sqrt((left ** 2).mean(0)).tolist()}
+        out[key] = row
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--shared", type=Path, default=Path(__file__).resolve().parents[2] / "shared")
@@ -233,6 +283,29 @@ def main() -> None:
     report["relaxation"] = relaxation(events, args.figures)
     report["direction"] = direction({k: data[k][:2] for k in ("test_same", "test_ptp", "joint")}, args.figures)
     report["hysteresis"] = hysteresis(model, *data["joint"], args.figures)
+    from delan_ros.robot import load_robot
+
+    for name in ("test_same", "test_ptp"):  # error before the first motion and after the last stop
+        ds, res, _ = data[name]
+        pre, post = np.zeros(6), np.zeros(6)
+        for idx in _runs(ds):
+            moving = np.abs(ds.qd[idx]).max(1) > STILL
+            first, last = int(np.argmax(moving)), len(idx) - int(np.argmax(moving[::-1]))
+            pre += (res[idx[:first]] ** 2).sum(0)
+            post += (res[idx[last:]] ** 2).sum(0)
+        var = ds.current.var(0) * len(ds)
+        report[f"{name}_rest_at_ends"] = {"nmse_before_first_motion": (pre / var).tolist(),
+                                          "nmse_after_last_stop": (post / var).tolist(),
+                                          "mean_r2_if_both_zero": float(1 - np.mean(
+                                              ((res ** 2).sum(0) - pre - post) / var))}
+        print(name, {k: np.round(v, 4) for k, v in report[f"{name}_rest_at_ends"].items()})
+
+    base = {name: {"r2_mean": float(np.mean(1 - (data[name][1] ** 2).mean(0) / data[name][0].current.var(0))),
+                   "rmse": np.sqrt((data[name][1] ** 2).mean(0)).tolist()} for name in ("test_same", "test_ptp", "static")}
+    report["feature_fits"] = {"model as it is": base, **feature_fits(data, load_robot("ur10e"))}
+    for key, row in report["feature_fits"].items():
+        print(f"{key:50s} test_same {row['test_same']['r2_mean']:.4f} test_ptp {row['test_ptp']['r2_mean']:.4f} "
+              f"static RMSE {np.round(row['static']['rmse'], 3)}")
     text = json.dumps(report, indent=1)
     if args.report:
         args.report.write_text(text)

@@ -18,6 +18,7 @@ from delan_ros.models.nominal import nominal_terms
 from delan_ros.models.prediction import Prediction, as_batch
 from delan_ros.models.motor import motor_friction, play_operator, presliding_state
 from delan_ros.models.networks import cache_positive
+from delan_ros.models.terms.friction_memory import STATE_KEY
 from delan_ros.models.zoo import ZooModel
 from delan_ros.robot.model import RobotModel, load_robot
 
@@ -48,6 +49,7 @@ class TrainedModel:
         self.delta = np.full(net.n, net.config.presliding_delta)
         self.play = float(net.config.presliding_play)  # play width on q before z [rad]
         self.memory_terms = [t for t in net.model_terms if getattr(t, "stateful", False)]
+        self._memory_x0 = [np.asarray(t.x0(np, self.P), dtype=np.float64) for t in self.memory_terms]
         self.fast = None  # fused inference path (delan_ros.models.fast), None: reference path only
         if fast.supports(net):
             self.fast = fast.FastPredictor(net, self.P, self.drive_gain, self.prior_model)
@@ -124,11 +126,15 @@ class TrainedModel:
             self._z_prev = z[-1].copy()
         states = None
         if self.memory_terms:
-            from delan_ros.models.terms.friction_memory import STATE_KEY
-
             states = {}
             for k, term in enumerate(self.memory_terms):
-                zm = term.state(self.P, qe, q_prev, self._memory_prev[k])
+                prev = self._memory_prev[k]
+                if q.shape[0] == 1 and q_prev is not None:  # streaming: the exact Dahl step
+                    dq = qe[0] - q_prev
+                    s = np.sign(dq)
+                    zm = (s + (prev - s) * np.exp(-np.abs(dq) / self._memory_x0[k]))[None]
+                else:
+                    zm = term.state(self.P, qe, q_prev, prev)
                 self._memory_prev[k] = zm[-1].copy()
                 states[STATE_KEY] = zm
         return z, states
@@ -179,8 +185,6 @@ class TrainedModel:
             return self._states(q)
         if not self.memory_terms:
             return z, None
-        from delan_ros.models.terms.friction_memory import STATE_KEY
-
         return z, {STATE_KEY: np.zeros_like(q) if memory is None else memory}
 
     def _predict_reference(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
