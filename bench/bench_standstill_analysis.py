@@ -80,26 +80,27 @@ def static_poses(model, ds, res, figures: Path) -> dict:
 
 
 def stop_events(ds, res, pred, min_rest: int = 150) -> list[dict]:
-    """Per joint, every stop followed by >= min_rest samples at rest."""
+    """Per joint, every stop of the whole arm followed by >= min_rest samples with every joint at rest."""
     events = []
     for idx in _runs(ds):
-        for j in range(6):
-            moving = np.abs(ds.qd[idx, j]) > STILL
-            k = 1
-            while k < len(idx) - min_rest:
-                if moving[k - 1] and not moving[k:k + min_rest].any():
-                    e = k
-                    while e < len(idx) and not moving[e]:
-                        e += 1
-                    if e - k >= min_rest:
-                        cur = ds.current[idx, j]
-                        events.append({"joint": j, "sign": float(np.sign(ds.qd[idx[k - 5]:idx[k], j].sum())),
-                                       "relax": float(cur[k + 5:k + 15].mean() - cur[e - 50:e].mean()),
-                                       "before": float(cur[k - 10:k - 3].mean()),
-                                       "trace": (cur[k:e] - cur[e - 50:e].mean()).tolist(),
-                                       "res_end": float(res[idx[e - 50:e], j].mean())})
-                    k = e
-                k += 1
+        moving = (np.abs(ds.qd[idx]) > STILL).any(1)
+        k = 1
+        while k < len(idx) - min_rest:
+            if moving[k - 1] and not moving[k:k + min_rest].any():
+                e = k
+                while e < len(idx) and not moving[e]:
+                    e += 1
+                for j in range(6):
+                    cur = ds.current[idx, j]
+                    v = ds.qd[idx[:k], j]
+                    last = np.flatnonzero(np.abs(v) > STILL)
+                    events.append({"joint": j, "sign": float(np.sign(v[last[-1]])) if len(last) else 0.0,
+                                   "relax": float(cur[k + 5:k + 15].mean() - cur[e - 50:e].mean()),
+                                   "before": float(cur[k - 10:k - 3].mean()),
+                                   "trace": (cur[k:min(e, k + 800)] - cur[e - 50:e].mean()).tolist(),
+                                   "res_end": float(res[idx[e - 50:e], j].mean())})
+                k = e
+            k += 1
     return events
 
 
@@ -107,7 +108,7 @@ def relaxation(events: list[dict], figures: Path) -> dict:
     fig, ax = plt.subplots(1, 6, figsize=(18, 3.2))
     out = {}
     for j in range(6):
-        ev = [e for e in events if e["joint"] == j]
+        ev = [e for e in events if e["joint"] == j and e["sign"] != 0]
         for e in ev:
             t = np.arange(len(e["trace"])) * 0.01
             ax[j].plot(t, e["trace"], lw=0.5, color="C0" if e["sign"] > 0 else "C3")
