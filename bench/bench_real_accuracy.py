@@ -21,6 +21,7 @@ from pathlib import Path
 from delan_ros.data.datasets import load_dataset, standard_split
 from delan_ros.models.inference import NominalModel
 from delan_ros.models.registry import MODELS
+from delan_ros.models.zoo import ModelConfig
 from delan_ros.robot import load_robot
 from delan_ros.models.modelfile import save_model
 from delan_ros.training.config import TrainConfig
@@ -35,6 +36,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="folder for the model files")
     parser.add_argument("--report", type=Path, required=True)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--without", nargs="*", default=[], metavar="FLAG",
+                        help="ModelConfig flags set to False (e.g. friction_memory: the model without the term)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
     robot = load_robot("ur10e")
@@ -54,7 +57,9 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     for name in args.models:
         t0 = time.perf_counter()
-        result = train_model(train, TrainConfig(model=name, seed=args.seed, progress=False), robot)
+        model_config = ModelConfig(**{flag: False for flag in args.without})
+        result = train_model(train, TrainConfig(model=name, seed=args.seed, progress=False,
+                                                model_config=model_config), robot)
         seconds = time.perf_counter() - t0
         p = robot.params
         save_model(args.out / f"{name}.pt", result.model, gear_ratio=p.gear_ratio,
