@@ -88,7 +88,7 @@ def _memory_terms(net: ZooModel) -> list[Any]:
     return [term for term in net.model_terms if getattr(term, "stateful", False)]
 
 
-def _sequences(ds: Dataset, net: ZooModel) -> list[dict[str, torch.Tensor]]:
+def _sequences(ds: Dataset, net: ZooModel) -> list[dict[str, Any]]:
     """Per stateful term, its per-sample data along the ordered trajectories of ``ds`` (torch)."""
     out = []
     for term in _memory_terms(net):
@@ -98,7 +98,7 @@ def _sequences(ds: Dataset, net: ZooModel) -> list[dict[str, torch.Tensor]]:
     return out
 
 
-def _with_states(net: ZooModel, P: dict[str, torch.Tensor], sequences: list[dict[str, torch.Tensor]],
+def _with_states(net: ZooModel, P: dict[str, torch.Tensor], sequences: list[dict[str, Any]],
                  b: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     """The batch with the stateful terms' states of its rows (``b["row"]``): each state is scanned
     along the whole ordered set first (causal, differentiable), so every row sees its full history."""
@@ -236,9 +236,10 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
     data = FitData(qd, qdd, tau_rb, z[idx] if z is not None else None, a_hf)
     columns = [np.stack(head.least_squares_columns(net, P, j, data), 1) for j in range(net.n)]
     fitted = [term for term in net.model_terms if hasattr(term, "least_squares")]
+    seqs = dict(zip((id(t) for t in _memory_terms(net)), _sequences(ds, net)))
     with torch.no_grad():  # the stateful terms' states at their starting parameters, along the trajectories
-        states = {id(term): term.sequence_state(net.torch_params(), seq).numpy()[idx]
-                  for term, seq in zip(_memory_terms(net), _sequences(ds, net))}
+        states = {key: term.sequence_state(net.torch_params(), seqs[key]).numpy()[idx]
+                  for term in _memory_terms(net) for key in [id(term)]}
     term_columns = [term.least_squares(net, robot, q, qd, qdd, state=states[id(term)])
                     if id(term) in states else term.least_squares(net, robot, q, qd, qdd)
                     for term in fitted]
@@ -260,7 +261,6 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
             head.set_least_squares(net, P, j, x, coefs)
     for term, x in zip(fitted, term_solution if term_columns else []):
         coefs.update(term.set_least_squares(net, x))
-    seqs = dict(zip((id(t) for t in _memory_terms(net)), _sequences(ds, net)))
     for term, x, A in zip(fitted, term_solution if term_columns else [], term_columns):
         if id(term) in seqs and hasattr(term, "refine_least_squares"):  # its length from a grid
             fit = np.stack([columns[j] @ solution[j] for j in range(net.n)], 1)
@@ -477,7 +477,7 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
             n_batches += 1
             for k, v in logs.items():
                 logs_sum[k] = logs_sum.get(k, 0.0) + v
-        val = evaluate_loss(net, va, weight, config.lam, seq_va)
+        val = evaluate_loss(net, va, weight, config.lam, sequences=seq_va)
         sched.step(val["loss"])
         row = {"epoch": epoch, "train_loss": logs_sum["loss"] / n_batches, "val_loss": val["loss"],
                "val_current": val["current"]}
@@ -521,8 +521,7 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
 
 @torch.no_grad()
 def evaluate_loss(net: ZooModel, data: dict[str, torch.Tensor], weight: torch.Tensor, lam: float,
-                  sequences: list[dict[str, torch.Tensor]] | None = None, chunk: int = 4096
-                  ) -> dict[str, float]:
+                  chunk: int = 4096, sequences: list[dict[str, Any]] | None = None) -> dict[str, float]:
     """Loss terms over a whole tensor set (no gradients), sample-weighted mean of the chunks
     (``sequences``: the stateful terms' data of the same ordered set, see :func:`_sequences`)."""
     net.eval()

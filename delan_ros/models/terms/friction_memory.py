@@ -110,9 +110,9 @@ class FrictionMemoryTerm:
         return P["fmem_x0_scale"] * xp.exp(P["fmem_x0_raw"])
 
     # -- state ----------------------------------------------------------------------------------
-    def training_tensors(self, net: Any, robot: Any, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                         trajectory: np.ndarray | None = None) -> dict[str, np.ndarray]:
-        """The played-path increments; the state itself is scanned per step (:meth:`sequence_state`)."""
+    def training_tensors(self, net: Any, robot: Any, q: np.ndarray, qd: np.ndarray,
+                         qdd: np.ndarray) -> dict[str, np.ndarray]:
+        """No per-row data: the state needs the ordered trajectories (:meth:`sequence_data`)."""
         return {}
 
     def sequence_data(self, net: Any, q: np.ndarray, trajectory: np.ndarray) -> dict[str, np.ndarray]:
