@@ -225,6 +225,29 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_calibrate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("calibrate", help="fit a model's contact-free residual spread (collision "
+                       "thresholds from one false-alarm rate) and store it in the model file")
+    p.add_argument("model", type=existing_path, help="model file (.pt) or overlay (.yaml)")
+    p.add_argument("bags", nargs="+", type=existing_path,
+                   help="contact-free recordings (bags or CSV logs), e.g. the training data")
+    p.add_argument("--out", type=Path, help="write a calibrated copy here (default: in place)")
+    p.add_argument("--robot", "--ur-type", dest="robot", default=None, help="expected robot")
+    p.set_defaults(handler=_run_calibrate)
+
+
+def _run_calibrate(args: argparse.Namespace) -> int:
+    from delan_ros.estimation.calibrate import calibrate
+
+    path, spread = calibrate(args.model, args.bags, robot=args.robot, out=args.out)
+    levels = {g: round(spread.z_threshold(0.1, "joint", g), 1) for g in ("rest", "moving",
+                                                                          "transient")}
+    print(f"residual spread of {len(args.bags)} recording(s) stored in {path}; z thresholds at "
+          f"0.1 false alarms/h: {levels}; sigma floor [N m] "
+          + " ".join(f"{x:.2f}" for x in spread.floor))
+    return 0
+
+
 def _model_arg(value: str) -> str:
     if value != "nominal" and not Path(value).exists():
         raise argparse.ArgumentTypeError(f"no such model file: {value} (or use 'nominal')")
@@ -380,7 +403,8 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
 
 VERBS: list[Callable[[argparse._SubParsersAction], None]] = [
-    _add_import, _add_info, _add_simulate, _add_train, _add_evaluate, _add_replay, _add_diagnose,
+    _add_import, _add_info, _add_simulate, _add_train, _add_evaluate, _add_calibrate, _add_replay,
+    _add_diagnose,
     _add_bench, *ROBOT_VERBS, _add_reproduce,
 ]
 

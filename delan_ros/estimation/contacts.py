@@ -172,3 +172,39 @@ def score_simulator_folder(folder: str | Path, config: Any, *, min_force: float 
     totals["preset"] = truth["config"].get("preset")
     totals["scenario"] = truth["config"].get("scenario")
     return totals
+
+
+def push_schedule(t: np.ndarray, rng: np.random.Generator, force: float, *, first_s=(1.0, 2.0),
+                  gap_s=(3.0, 5.0), duration_s=(0.3, 0.8), after_s: float = 0.3) -> list[dict]:
+    """Smooth pushes for real runs: start (first one ``first_s`` after t[0], then ``gap_s``
+    apart), duration, force vector in base [N] (|F| = ``force``, direction uniform on the sphere)."""
+    pushes, t0 = [], float(t[0]) + rng.uniform(*first_s)
+    while True:
+        dur = rng.uniform(*duration_s)
+        if t0 + dur + after_s > t[-1]:
+            return pushes
+        d = rng.normal(size=3)
+        pushes.append({"start": t0, "duration": dur, "force": force * d / np.linalg.norm(d)})
+        t0 += dur + rng.uniform(*gap_s)
+
+
+def push_profile(t: np.ndarray, pushes: list[dict]) -> tuple[np.ndarray, np.ndarray]:
+    """Force (N, 3) in base and the shape (N,) in [0, 1]: a raised cosine per push."""
+    f, shape = np.zeros((t.size, 3)), np.zeros(t.size)
+    for p in pushes:
+        u = (t - p["start"]) / p["duration"]
+        s = np.where((u >= 0) & (u <= 1), 0.5 * (1 - np.cos(2 * np.pi * u)), 0.0)
+        f += s[:, None] * p["force"]
+        shape = np.maximum(shape, s)
+    return f, shape
+
+
+def add_push(robot: RobotModel, q: np.ndarray, current: np.ndarray, force_base: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Measured currents with a force at tool0 added (-J^T F / gain: the torque the push takes off
+    the motors), the tool0 wrench (N, 6) and J^T F (N, 6)."""
+    _, rot = robot.pose_batch(q)
+    wrench = np.zeros((q.shape[0], 6))
+    wrench[:, :3] = np.einsum("nji,nj->ni", rot, force_base)  # R^T f: base -> tool0
+    tau = robot.wrench_torque_batch(q, wrench)
+    return current - tau / robot.drive_gain, wrench, tau

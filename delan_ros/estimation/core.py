@@ -25,6 +25,7 @@ import yaml
 
 from delan_ros.estimation.acceleration import CausalAcceleration
 from delan_ros.estimation.adjust import ModelAdjustment
+from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.model_choice import collision_enabled, model_kind, no_model_warning
 from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver
 from delan_ros.estimation.sync import SyncedSample, SyncPolicy
@@ -63,6 +64,9 @@ class EstimatorConfig:
     threshold_acceleration: tuple[float, ...] = (40.0, 60.0, 20.0, 2.0, 2.0, 2.0)
     release_ratio: float = 0.5
     release_s: float = 0.05
+    false_alarms_per_hour: float = 0.1  # with a calibrated model (delan calibrate): the one knob
+    contact_statistic: str = "joint"  # joint: per-joint z thresholds; chi2: over the joints
+    wrench_gate: bool = True  # with a calibrated model: wrench 0 while no contact is detected
     max_gap_s: float = 0.1
     gravity: tuple[float, ...] = (0.0, 0.0, -9.81)
     payload_mass: float = 0.0
@@ -107,10 +111,13 @@ class EstimatorConfig:
                 ("max_gap_s", lambda v: 0 < v < math.inf, "> 0 [s]"),
                 ("rate_hz", lambda v: 0 <= v < math.inf, ">= 0 [Hz] (0: the robot's rate)"),
                 ("accel_cutoff_hz", lambda v: 0 < v < math.inf, "> 0 [Hz]"),
-                ("effort_check_samples", lambda v: v >= 0, ">= 0")):
+                ("effort_check_samples", lambda v: v >= 0, ">= 0"),
+                ("false_alarms_per_hour", lambda v: 0 < v < math.inf, "> 0 [1/h]")):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not ok(value):
                 bad.append(f"{name} must be {rule}, got {value!r}")
+        if self.contact_statistic not in ("joint", "chi2"):
+            bad.append(f"contact_statistic must be 'joint' or 'chi2', got {self.contact_statistic!r}")
         if self.latency_samples not in (0, 1) or isinstance(self.latency_samples, bool):
             bad.append(f"latency_samples must be 0 or 1, got {self.latency_samples!r}")
         try:
@@ -174,6 +181,7 @@ class EstimatorOutput:
     sensor_torque: np.ndarray | None  # (6,) J^T F [N m] when a wrench was sensed
     wrench: np.ndarray | None = None  # (6,) sensorless tool wrench, tool0 [N, N m]
     wrench_std: np.ndarray | None = None  # (6,) its per-axis standard deviation
+    residual_sigma: np.ndarray | None = None  # (6,) contact-free residual spread here [N m]
 
 
 @dataclass
@@ -191,6 +199,7 @@ class BatchOutput:
     events: list[CollisionEvent]
     wrench: np.ndarray | None = None  # (N, 6) sensorless tool wrench, tool0
     wrench_std: np.ndarray | None = None
+    residual_sigma: np.ndarray | None = None  # (N, 6) contact-free residual spread [N m]
 
 
 def make_model(model: str | Path | DynamicsModel | None,
@@ -230,6 +239,12 @@ class EstimatorCore:
                                           cfg.release_ratio, cfg.release_s,
                                           np.array(cfg.threshold_acceleration))
         self.adjust = ModelAdjustment(self.robot)
+        spread = spread_of(model)  # calibrated residual spread: thresholds from one rate
+        self.contact = None if spread is None else ContactTest(
+            spread, cfg.false_alarms_per_hour, cfg.contact_statistic, cfg.release_ratio,
+            cfg.release_s)
+        if self.contact is not None:
+            self.detector = self.contact.detector
         self.model_kind = model_kind(model)
         self.collision_enabled = collision_enabled(self.model_kind, cfg.collision_without_model)
         self.model_warning = (no_model_warning(self.robot.name, self.collision_enabled)
@@ -271,6 +286,8 @@ class EstimatorCore:
         if open_ and not self.gate_open:
             self.observer.reset()
             self.detector.reset()
+            if self.contact is not None:
+                self.contact.reset()
         elif not open_ and self.gate_open:
             self.detector.reset()
         self.gate_open = bool(open_)
@@ -315,6 +332,8 @@ class EstimatorCore:
         self.accel.reset()
         self.observer.reset()
         self.detector.reset()
+        if self.contact is not None:
+            self.contact.reset()
         reset_state = getattr(self.model, "reset_state", None)
         if callable(reset_state):
             reset_state()
@@ -445,14 +464,21 @@ class EstimatorCore:
         H, Hdot, c, g, fr = (x[0] for x in self._observer_terms(pred, q[None], qd[None], qdd[None]))
         beta = tau_m - fr + Hdot @ qd - c - g
         r = self.observer.update(H @ qd, beta, dt)
-        flag = (self.detector.update(r, qd, stamp, qdd) if self.gate_open and self.collision_enabled
-                else False)
+        detect = self.gate_open and self.collision_enabled
+        dev, sigma = r, None
+        if self.contact is not None:
+            flag, dev, sigma = self.contact.step(r, qd, qdd, H, dt, stamp, detect, qdd_motor)
+        else:
+            flag = self.detector.update(r, qd, stamp, qdd) if detect else False
         self._check_effort(current, pred.current[0], sample.effort_source)
         self.samples += 1
         tau_ext = tau_rb - tau_m
-        F, std = self.wrench.update(q, r if self.wrench.config.source == "residual" else tau_ext)
+        F, std = self.wrench.update(q, dev if self.wrench.config.source == "residual" else tau_ext,
+                                    sigma)
+        if self.contact is not None and self.config.wrench_gate and not flag:
+            F = np.zeros(6)  # calibrated: a wrench only while a contact is detected
         return EstimatorOutput(stamp, pred.current[0], tau_ext, r, flag, current, qdd,
-                               None if wrench is None else -pred.tau_external[0], F, std)
+                               None if wrench is None else -pred.tau_external[0], F, std, sigma)
 
     # -- a batch (replay) -----------------------------------------------------------------------
     def process_batch(self, stamps: np.ndarray, q: np.ndarray, qd: np.ndarray, effort: np.ndarray,
@@ -465,7 +491,7 @@ class EstimatorCore:
         out = BatchOutput(stamps, np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
                           np.zeros(n, dtype=bool), current, np.empty((n, 6)),
                           None if wrench is None else np.empty((n, 6)), [], np.empty((n, 6)),
-                          np.empty((n, 6)))
+                          np.empty((n, 6)), None if self.contact is None else np.empty((n, 6)))
         motor = np.zeros((n, 6)) if self._rotor and self.config.latency_samples else None
         first_event = len(self.detector.events)
         if self._rate_steps is not None and n > 50:
@@ -516,10 +542,21 @@ class EstimatorCore:
         det = self.detector
         flags = out.collision
         residual = out.residual
-        if self.gate_open and self.collision_enabled:
+        detect = self.gate_open and self.collision_enabled
+        dev, sigma = residual[a:b], None
+        if self.contact is not None:
+            dev, sigma = np.empty((b - a, 6)), out.residual_sigma[a:b]
+            dts = dt.tolist()
+            for k, stamp in enumerate(out.stamps[a:b].tolist()):
+                flags[a + k], dev[k], sigma[k] = self.contact.step(
+                    residual[a + k], qds[k], qdds[k], H[k], dts[k], stamp, detect,
+                    None if qdd_motor is None else qdd_motor[k])
+        elif detect:
             for k, stamp in enumerate(out.stamps[a:b].tolist(), start=a):
                 flags[k] = det.update(residual[k], qd[k], stamp, qdds[k - a])
-        source = residual[a:b] if self.wrench.config.source == "residual" else out.external_torque[a:b]
-        out.wrench[a:b], out.wrench_std[a:b] = self.wrench.run(qs, source)
+        source = dev if self.wrench.config.source == "residual" else out.external_torque[a:b]
+        out.wrench[a:b], out.wrench_std[a:b] = self.wrench.run(qs, source, sigma)
+        if self.contact is not None and self.config.wrench_gate:  # only while in contact
+            out.wrench[a:b][~flags[a:b]] = 0.0
         self._check_effort(current[a:b], pred.current, effort_source)
         self.samples += b - a

@@ -81,6 +81,7 @@ class WrenchConfig:
     singular_epsilon: float = 0.02  # no damping while s_min / s_max of J^T stays above it
     zero_samples: int = 50  # raw estimates averaged by zero()
     moment_test: float = 11.34  # chi-square(3) 99 %: moments below it are taken as 0; 0: off
+    max_std: float = 25.0  # a direction known worse than this [N, N m] is unobservable: left out
 
     def __post_init__(self) -> None:
         if self.mode not in WRENCH_MODES:
@@ -108,10 +109,16 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     rho, eps = s / s_max, config.singular_epsilon * spread
     lam2 = np.where(rho < eps, (config.damping * s_max) ** 2 * (1.0 - (rho / eps) ** 2), 0.0)
     inv = s / (s * s + lam2)
+    # honest output: a direction whose std (1 / s_i of the weighted map) exceeds max_std is not
+    # observable from these torques: projected out (0) instead of published with full confidence
+    hidden = s * config.max_std < 1.0
+    inv = np.where(hidden, 0.0, inv)
     # x = V diag(inv) U^T W^(1/2) tau: P (N, k, 6)
     P = np.swapaxes(Vt, -1, -2) @ (inv[..., None] * np.swapaxes(U, -1, -2)) * w[:, None, :]
     x = (P @ tau[..., None])[..., 0]
-    std = np.sqrt(np.einsum("nij,nj,nij->ni", P, sigma ** 2, P))
+    std = np.sqrt(np.einsum("nij,nj,nij->ni", P, sigma ** 2, P)
+                  # the left-out directions: unknown beyond max_std
+                  + np.einsum("nki,nk->ni", Vt ** 2, hidden * config.max_std ** 2))
     chi2 = np.sum((((A @ x[..., None])[..., 0] - tau) * w) ** 2, axis=1)
     return x, std, chi2
 
@@ -155,18 +162,22 @@ class WrenchEstimator:
         self._recent: deque[np.ndarray] = deque(maxlen=self.config.zero_samples)
         self.last_std = np.full(6, np.nan)
 
-    def run(self, q: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bias-corrected wrenches (N, 6) and per-axis std (N, 6) for rows q, tau (N, 6)."""
+    def run(self, q: np.ndarray, tau: np.ndarray, sigma: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+        """Bias-corrected wrenches (N, 6) and per-axis std (N, 6) for rows q, tau (N, 6); sigma
+        (N, 6): per-sample joint torque std (the calibrated residual spread), else the model's."""
         q, tau = np.atleast_2d(q), np.atleast_2d(tau)
-        raw, std = solve_wrench(self.jacobian(q), tau, self.sigma, self.config)
+        sig = self.sigma if sigma is None else np.atleast_2d(sigma)
+        raw, std = solve_wrench(self.jacobian(q), tau, sig, self.config)
         self._recent.extend(raw[-self._recent.maxlen:])
         if len(std):
             self.last_std = std[-1].copy()
         return raw - self.bias, std
 
-    def update(self, q: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, q: np.ndarray, tau: np.ndarray, sigma: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
         """One sample: wrench (6,) and std (6,)."""
-        F, std = self.run(q[None], tau[None])
+        F, std = self.run(q[None], tau[None], None if sigma is None else sigma[None])
         return F[0], std[0]
 
     def zero(self) -> np.ndarray:

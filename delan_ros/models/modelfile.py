@@ -32,6 +32,7 @@ def save_model(path: str | Path, model: TrainedModel, *, gear_ratio: Sequence[fl
         "model_config": net.config.to_dict(), "normalisation": vars(net.norm),
         "train_config": meta.get("train_config", {}), "data": meta.get("data", {}),
         "metrics": meta.get("metrics", {}),
+        "residual_spread": meta.get("residual_spread"),  # delan calibrate (estimation/calibrate.py)
         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "state_dict": {k: v.detach().clone() for k, v in net.state_dict().items()},
     }
@@ -106,7 +107,8 @@ def load_checkpoint_model(path: str | Path, robot: str | Path | None = None,
         net.load_state_dict(raw["state_dict"])
     except RuntimeError as error:
         raise ValueError(f"model {path} does not match its declared structure: {error}") from None
-    meta = {k: raw.get(k) for k in ("train_config", "data", "metrics", "created", "version")}
+    meta = {k: raw.get(k) for k in ("train_config", "data", "metrics", "created", "version",
+                                    "residual_spread")}
     robot_model = None
     if raw.get("robot_raw"):  # the nominal model the file was trained with, not today's params file
         robot_model = RobotModel(params_from_dict(raw["robot_raw"]))

@@ -100,5 +100,7 @@ def load_overlay_model(path: str | Path, robot: str | None = None) -> OverlayMod
     if name is None and robot is None:
         raise ValueError(f"{path}: overlay names no robot; give the robot")
     effects = load_overlay(path, robot)
-    return OverlayModel(load_robot(str(robot if robot is not None else name)), effects,
-                        name=str(path))
+    model = OverlayModel(load_robot(str(robot if robot is not None else name)), effects,
+                         name=str(path))
+    model.meta = {"residual_spread": raw.get("residual_spread")}  # delan calibrate
+    return model

@@ -1,0 +1,232 @@
+"""Contact sensing on the real UR10e: seeded pushes added to held-out contact-free real runs.
+
+Runs (../shared/data/ur10e_real, none in the standard split's train): validation_data p1-p10
+(static poses) and the ptp run, the six jointwise_motion runs, the two test_same runs. Pushes: a
+raised cosine of 0.3-0.8 s, a random direction (uniform on the sphere, base frame), |F| = 10 / 20 /
+40 N at tool0, one every 3-5 s, added to the measured currents as -J(q)^T F / gain (the current a
+push takes off the motors: the estimator's external torque is +J^T F). The estimator core runs as
+the node does (bundled model, params/estimator.yaml; ``--model`` for a calibrated file).
+
+Scores, per force level and rest / moving (max |qd| during the push below / above 0.01 rad/s):
+* detected: share of the *observable* pushes (some joint loaded >= 5 N m at the peak) with a rising
+  flag inside [start, end + 0.3 s]; delay = first flag - start;
+* false events per hour: rising flags outside every push window, over the runs' duration;
+* wrench RMSE per tool0 force axis during the pushes (force shape > 0) where J_v^T is well
+  conditioned (smallest singular value >= 0.1 m), and |F| p99 where nothing pushes (outside every
+  window, same conditioning), and over the ill-conditioned samples;
+* the real hand pushes (collision/): events per run.
+
+    OMP_NUM_THREADS=1 PYTHONPATH=. python bench/bench_contact_real.py [--model FILE] [--seeds 0,1]
+        [--json out.json] [--plot docs/img/contact_real_detection.png] [--runs p1,ptp]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from delan_ros.data.datasets import standard_split
+from delan_ros.data.importers import import_csv
+from delan_ros.estimation.contacts import add_push, push_profile, push_schedule
+from delan_ros.estimation.core import (EstimatorConfig, EstimatorCore, load_estimator_params,
+                                       make_model)
+from delan_ros.resources import params_path, resource_dir
+
+FORCES = (10.0, 20.0, 40.0)
+REST_SPEED = 0.01  # [rad/s]
+OBSERVABLE_NM = 5.0
+WELL_CONDITIONED = 0.1  # smallest singular value of J_v^T [m]
+AFTER_S = 0.3
+
+
+def held_out_runs(root: Path) -> list[Path]:
+    """The held-out contact-free real runs of the issue (none used for training)."""
+    val = sorted((root / "validation_data").glob("*.csv"))
+    return val + sorted((root / "jointwise_motion").glob("*.csv")) + standard_split("test_same", root)
+
+
+def conditioning(robot, q: np.ndarray) -> np.ndarray:
+    """Smallest singular value of J_v^T (tool0 linear rows) per sample [m]."""
+    from delan_ros.estimation.wrench import tool_jacobian
+
+    jac, _ = tool_jacobian(None, robot)
+    J = jac(q)
+    return np.linalg.svd(J[:, :3, :], compute_uv=False)[:, -1]
+
+
+def rises(flags: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(flags & ~np.concatenate([[False], flags[:-1]]))
+
+
+def score_run(t, flags, pushes, tau, qd) -> tuple[list[dict], int]:
+    """Per push: observable, moving, detected, delay; and the false rising edges."""
+    rows = []
+    up = rises(flags)
+    claimed = np.zeros(up.size, dtype=bool)
+    for p in pushes:
+        a, b = p["start"], p["start"] + p["duration"]
+        inside = (t >= a) & (t <= b)
+        peak = float(np.max(np.abs(tau[inside]))) if inside.any() else 0.0
+        window = (t >= a) & (t <= b + AFTER_S)
+        hit = np.flatnonzero(flags & window)
+        claimed |= (t[up] >= a) & (t[up] <= b + AFTER_S)
+        rows.append({"observable": peak >= OBSERVABLE_NM, "peak_nm": peak,
+                     "moving": bool(np.max(np.abs(qd[inside])) >= REST_SPEED) if inside.any() else False,
+                     "detected": bool(hit.size), "delay_s": float(t[hit[0]] - a) if hit.size else None})
+    return rows, int(np.sum(~claimed))
+
+
+def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorConfig,
+        forces=FORCES) -> dict:
+    model = make_model(model_file, "ur10e")
+    robot = getattr(model, "robot_model", None) or make_model("nominal").robot_model
+    data = []
+    for path in runs:
+        rec, _ = import_csv(path, "ur10e")
+        data.append((path.stem, rec, conditioning(robot, rec.q)))
+    results: dict = {"model": model_file, "runs": [n for n, _, _ in data], "levels": {}}
+    seconds = sum(float((r.stamps[-1] - r.stamps[0]) * 1e-9) for _, r, _ in data)
+    # contact-free: false events and |F| where nothing pushes
+    free_events, free_f = 0, []
+    for name, rec, smin in data:
+        core = EstimatorCore(model, config)
+        out = core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+        free_events += len(out.events)
+        good = smin >= WELL_CONDITIONED
+        free_f.append((np.linalg.norm(out.wrench[:, :3], axis=1), good))
+    fn = np.concatenate([f for f, _ in free_f])
+    gd = np.concatenate([g for _, g in free_f])
+    results["contact_free"] = {
+        "seconds": seconds, "events": free_events, "events_per_hour": free_events / seconds * 3600,
+        "force_p99_well_conditioned": float(np.percentile(fn[gd], 99)),
+        "force_max_well_conditioned": float(fn[gd].max()),
+        "force_p99_ill_conditioned": float(np.percentile(fn[~gd], 99)) if (~gd).any() else None,
+        "force_max_ill_conditioned": float(fn[~gd].max()) if (~gd).any() else None,
+        "well_conditioned_share": float(gd.mean())}
+    for force in forces:
+        rows, false, err, quiet = [], 0, [], []
+        for seed in seeds:
+            for k, (name, rec, smin) in enumerate(data):
+                rng = np.random.default_rng([seed, k, int(force)])
+                t = (rec.stamps - rec.stamps[0]) * 1e-9
+                pushes = push_schedule(t, rng, force)
+                fb, shape = push_profile(t, pushes)
+                current, wrench, tau = add_push(robot, rec.q, rec.current, fb)
+                core = EstimatorCore(model, config)
+                out = core.process_batch(rec.stamps, rec.q, rec.qd, current)
+                r, f = score_run(t, out.collision, pushes, tau, rec.qd)
+                rows += r
+                false += f
+                good = smin >= WELL_CONDITIONED
+                pushing = shape > 0
+                err.append((out.wrench[pushing & good, :3] - wrench[pushing & good, :3]))
+                window = np.zeros(t.size, dtype=bool)
+                for p in pushes:
+                    window |= (t >= p["start"] - 0.05) & (t <= p["start"] + p["duration"] + AFTER_S)
+                quiet.append(np.linalg.norm(out.wrench[~window & good, :3], axis=1))
+        level = {"false_events": false,
+                 "false_per_hour": false / (seconds * len(seeds)) * 3600,
+                 "wrench_rmse_xyz": np.sqrt(np.mean(np.concatenate(err) ** 2, axis=0)).tolist(),
+                 "force_p99_no_push": float(np.percentile(np.concatenate(quiet), 99))}
+        for part, sel in (("rest", lambda r: not r["moving"]), ("moving", lambda r: r["moving"]),
+                          ("all", lambda r: True)):
+            obs = [r for r in rows if r["observable"] and sel(r)]
+            hit = [r["delay_s"] for r in obs if r["detected"]]
+            level[part] = {"pushes": sum(1 for r in rows if sel(r)), "observable": len(obs),
+                           "detected": len(hit),
+                           "share": len(hit) / len(obs) if obs else None,
+                           "delay_ms_p50": float(np.median(hit) * 1e3) if hit else None}
+        results["levels"][str(int(force))] = level
+    return results
+
+
+def hand_pushes(model_file: str, root: Path, config: EstimatorConfig) -> list[dict]:
+    model = make_model(model_file, "ur10e")
+    out = []
+    for path in standard_split("contact", root):
+        rec, _ = import_csv(path, "ur10e")
+        res = EstimatorCore(model, config).process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+        t0 = rec.stamps[0]
+        out.append({"run": path.stem, "events": [
+            (round((e.start_ns - t0) * 1e-9, 2), round((e.end_ns - e.start_ns) * 1e-9, 2),
+             e.peak_joint, round(e.peak_residual, 1)) for e in res.events]})
+    return out
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    forces = sorted(int(k) for k in results["levels"])
+    fig, ax = plt.subplots(figsize=(5, 3.4))
+    for part, style in (("rest", "o-"), ("moving", "s--")):
+        share = [results["levels"][str(f)][part]["share"] for f in forces]
+        ax.plot(forces, [100 * (s or 0) for s in share], style, label=part)
+    ax.set_xlabel("push force at tool0 [N]")
+    ax.set_ylabel("observable pushes detected [%]")
+    ax.set_ylim(0, 105)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    ax.set_title("Real UR10e, held-out runs + added pushes")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shared", type=Path, default=Path("../shared"))
+    parser.add_argument("--model", default=str(resource_dir("trained_models") / "ur10e_delan_motor.pt"))
+    parser.add_argument("--params", default=str(params_path("estimator")))
+    parser.add_argument("--seeds", default="0,1")
+    parser.add_argument("--forces", default="10,20,40", help="push forces [N]")
+    parser.add_argument("--runs", default="", help="comma-separated name parts (default: all)")
+    parser.add_argument("--set", default="", help="config overrides, e.g. contact_statistic=chi2")
+    parser.add_argument("--json", type=Path)
+    parser.add_argument("--plot", type=Path)
+    args = parser.parse_args()
+    root = args.shared / "data" / "ur10e_real"
+    config = EstimatorConfig.from_params(load_estimator_params(args.params))
+    for item in filter(None, args.set.split(",")):
+        key, value = item.split("=")
+        config = replace(config, **{key: type(getattr(config, key))(value)})
+    runs = held_out_runs(root)
+    if args.runs:
+        runs = [p for p in runs if any(part in p.stem for part in args.runs.split(","))]
+    start = time.time()
+    res = run(args.model, runs, [int(s) for s in args.seeds.split(",")], config,
+              tuple(float(f) for f in args.forces.split(",")))
+    res["hand_pushes"] = hand_pushes(args.model, root, config)
+    res["seconds_wall"] = time.time() - start
+    cf = res["contact_free"]
+    print(f"{len(runs)} runs, {cf['seconds']:.0f} s; contact-free: {cf['events']} events "
+          f"({cf['events_per_hour']:.1f}/h), |F| p99 {cf['force_p99_well_conditioned']:.1f} N "
+          f"(well conditioned, {100 * cf['well_conditioned_share']:.0f} % of samples), "
+          f"ill-conditioned p99 {cf['force_p99_ill_conditioned']} max {cf['force_max_ill_conditioned']}")
+    print("| force | rest: detected / observable (delay p50) | moving | false events (per h) | "
+          "wrench RMSE x / y / z [N] | \\|F\\| p99 no push [N] |")
+    for f, lv in res["levels"].items():
+        cell = lambda p: (f"{lv[p]['detected']} / {lv[p]['observable']} "
+                          f"({lv[p]['delay_ms_p50'] or float('nan'):.0f} ms)")
+        print(f"| {f} N | {cell('rest')} | {cell('moving')} | {lv['false_events']} "
+              f"({lv['false_per_hour']:.1f}) | "
+              + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_xyz"])
+              + f" | {lv['force_p99_no_push']:.1f} |")
+    for h in res["hand_pushes"]:
+        print(f"{h['run']}: {len(h['events'])} events {h['events']}")
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=1, default=float))
+    if args.plot:
+        plot(res, args.plot)
+    print(f"wall {res['seconds_wall']:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,106 @@
+"""``delan calibrate``: fit the contact-free residual spread of a model (uncertainty.py) on
+contact-free recordings and store it in the model file (.pt) or overlay (.yaml), so the estimator
+sets its collision thresholds from one target false-alarm rate. Re-runnable on any model file
+(a retrained bundled model: run it again); ``delan train`` runs it on its training data."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from delan_ros.estimation.contact_test import ContactTest
+from delan_ros.estimation.uncertainty import (ContactState, StateSettings, STATISTICS, SpreadModel, fit_spread, fit_tail,
+                                              REGIMES, regime, statistic)
+
+
+def _run(model: Any, config: Any, rec: Any, test: ContactTest) -> list[tuple]:
+    from delan_ros.estimation.core import EstimatorCore
+
+    core = EstimatorCore(model, replace(config, collision_without_model=True))
+    core.contact = test
+    core.detector = test.detector
+    core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+    return test.records or []
+
+
+def fit_model_spread(model: Any, recordings: Sequence[Any], config: Any = None,
+                     source: str = "", settings: StateSettings | None = None) -> SpreadModel:
+    """Spread of ``model``'s residual on contact-free ``recordings`` (Recording objects with
+    stamps, q, qd, current): features and |r - b| per sample, NNLS fit, then the tails of both
+    test statistics on the same data."""
+    from delan_ros.estimation.core import EstimatorConfig
+
+    config = config or EstimatorConfig()
+    feats, devs = [], []
+    for rec in recordings:
+        test = ContactTest(None, 1.0)
+        test.state = ContactState(None, settings)
+        rows = _run(model, config, rec, test)
+        feats.append(np.array([r[1] for r in rows]))
+        devs.append(np.array([r[2] for r in rows]))
+    spread = fit_spread(np.concatenate(feats), np.concatenate(devs), settings, source=source)
+    per_run = []
+    for rec in recordings:
+        spread.tail = {f"{k}_{x}": {"u": 1e9, "beta": 1.0, "rate_u": 1.0}
+                       for k in STATISTICS for x in REGIMES}
+        rows = _run(model, config, rec, ContactTest(spread, 1.0, record=True))
+        t = np.array([r[0] for r in rows]) * 1e-9
+        dev, sig = np.array([r[2] for r in rows]), np.array([r[3] for r in rows])
+        per_run.append((t, dev, sig, regime(np.array([r[1] for r in rows]))))
+    tail = {}
+    for k in STATISTICS:  # each regime its own tail (the others' samples count as 0)
+        for i, name in enumerate(REGIMES):
+            tail[f"{k}_{name}"] = fit_tail((t, np.where(g == i, statistic(d, s, k), 0.0))
+                                           for t, d, s, g in per_run)
+    spread.tail = tail
+    return spread
+
+
+def write_spread(model_path: str | Path, spread: SpreadModel, out: str | Path | None = None) -> Path:
+    """Store the spread in a model file (.pt: key ``residual_spread``) or an overlay (.yaml: a
+    ``residual_spread:`` section); atomic replace; returns the written path."""
+    src, dst = Path(model_path), Path(out or model_path)
+    tmp = dst.with_name(dst.name + ".tmp")
+    if src.suffix in (".yaml", ".yml"):
+        import yaml
+
+        raw = yaml.safe_load(src.read_text()) or {}
+        raw["residual_spread"] = spread.to_dict()
+        tmp.write_text(yaml.safe_dump(raw, sort_keys=False))
+    else:
+        import torch
+
+        from delan_ros.models.modelfile import read_checkpoint
+
+        raw = read_checkpoint(src)
+        raw["residual_spread"] = spread.to_dict()
+        torch.save(raw, tmp)
+    tmp.replace(dst)
+    return dst
+
+
+def calibrate(model_path: str | Path, bags: Iterable[str | Path], robot: str | None = None,
+              out: str | Path | None = None, config: Any = None,
+              settings: StateSettings | None = None) -> tuple[Path, SpreadModel]:
+    """Load the model, read the contact-free bags / CSV logs, fit, store. Returns (path, spread)."""
+    from delan_ros.estimation.core import make_model
+
+    model = make_model(str(model_path), robot)
+    recordings = [_read(b, model.robot) for b in bags]
+    spread = fit_model_spread(model, recordings, config,
+                              source=", ".join(Path(b).name for b in bags), settings=settings)
+    return write_spread(model_path, spread, out), spread
+
+
+def _read(path: str | Path, robot: str) -> Any:
+    path = Path(path)
+    if path.suffix == ".csv":
+        from delan_ros.data.importers import import_csv
+
+        return import_csv(path, robot)[0]
+    from delan_ros.data.bags import read_bag
+
+    return read_bag(path, robot=robot, extras=False, kinematics=False)

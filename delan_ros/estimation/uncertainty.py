@@ -1,0 +1,247 @@
+"""The contact-free residual's spread as a function of the state, and the contact test built on it
+(no ROS).
+
+Per sample and joint the observer residual r_j is compared with what contact-free motion gives in
+that state: z_j = (r_j - b_j) / sigma_j(x), with
+
+* b_j, the **rest baseline**: once the whole arm has been still (max |qd| < ``rest_speed``) for
+  ``settle_s``, the residual's offset there (stiction holds whatever the controller last needed; a
+  static pose of the UR10e sits at up to 17 N m with 0.4 N m of noise) is taken as the zero and
+  tracked slowly (time constant ``baseline_s``), frozen while any |z_j| > ``freeze_z`` (a push is not
+  absorbed), re-taken when the freeze lasts longer than ``hold_s`` (a new offset after a push). 0
+  while the arm moves or settles.
+* sigma_j(x) = sum_k c_jk f_jk(x), non-negative coefficients fitted to |r_j - b_j| on contact-free
+  training data (:func:`fit_spread`), features (all causal):
+  ``settled`` (1 at settled rest), ``active`` (1 otherwise), |qd_j|, |qdd_j|, mean_k |qdd_k| (the
+  other joints' coupling), ``reversal`` exp(-(qd_j / reversal_speed)^2) while the arm moves (friction
+  switching), ``transition`` exp(-t / transition_s) after the arm starts or stops (a program start
+  or stop: the controller settles, the last samples of a log), and ``glitch`` |H (a_raw - qdd)|_j,
+  the inertial torque of the unfiltered velocity steps before and (one-sample latency) after the
+  sample (a single-sample velocity glitch of the log, an abrupt program stop: r = K (H qd - ...)
+  follows them at once, and the logged current steps with them); ``after_stop``
+  exp(-t / after_stop_s) at rest after a stop (the controller re-settles its holding torque for
+  seconds).
+* the one user number, a target false-alarm rate per hour, sets the z threshold through the tail of
+  the training data's statistic (peaks over threshold, exponential tail on 1-s block maxima:
+  :meth:`SpreadModel.z_threshold`); per-joint thresholds z* sigma_j(x) follow sample by sample.
+
+Two statistics: ``joint`` (max_j |z_j|, default) and ``chi2`` (sum_j z_j^2, a joint-space test);
+bench/bench_contact_real.py measures both.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any, Iterable
+
+import numpy as np
+
+FEATURES = ("settled", "active", "speed", "acceleration", "coupling", "reversal", "transition",
+            "after_stop", "glitch")
+STATISTICS = ("joint", "chi2")
+SECONDS_PER_HOUR = 3600.0
+
+
+@dataclass(frozen=True)
+class StateSettings:
+    """How the causal state signals are formed (stored with the fitted spread)."""
+
+    rest_speed: float = 0.01  # [rad/s] max |qd| below it: the arm is still
+    settle_s: float = 0.5  # still this long: settled rest (baseline taken)
+    transition_s: float = 0.4  # decay of the start / stop feature [s]
+    after_stop_s: float = 3.0  # decay of the slow after-stop feature (the controller re-settles) [s]
+    reversal_speed: float = 0.05  # [rad/s] width of the reversal feature
+    baseline_s: float = 0.3  # time constant of the rest baseline [s]
+    freeze_z: float = 5.0  # baseline frozen while any |z| exceeds it
+    hold_s: float = 3.0  # a freeze longer than this re-takes the baseline
+
+
+@dataclass
+class SpreadModel:
+    """Fitted spread: coefficients (6, len(FEATURES)) [N m per feature unit] and the tail of the
+    test statistics on the training data."""
+
+    coef: np.ndarray
+    settings: StateSettings = field(default_factory=StateSettings)
+    tail: dict[str, dict[str, float]] = field(default_factory=dict)  # per statistic: u, beta, rate_u
+    floor: np.ndarray | None = None  # (6,) smallest sigma [N m]
+    source: str = ""
+
+    def sigma(self, features: np.ndarray) -> np.ndarray:
+        """sigma (N, 6) [N m] for features (N, 6, K)."""
+        s = np.einsum("njk,jk->nj", features, self.coef)
+        return np.maximum(s, self.floor if self.floor is not None else 1e-3)
+
+    def z_threshold(self, false_alarms_per_hour: float, statistic: str = "joint",
+                    regime: str = "moving") -> float:
+        """Threshold on the statistic for a target false-alarm rate [1/h] (exponential tail above
+        the level u crossed ``rate_u`` times per hour in training, scale beta) in one of
+        :data:`REGIMES` (:func:`regime`); each regime gets a third of the rate."""
+        key = f"{statistic}_{regime}"
+        if key not in self.tail:
+            raise ValueError(f"the spread model has no tail for statistic {key!r}")
+        t = self.tail[key]
+        false_alarms_per_hour = false_alarms_per_hour / len(REGIMES)
+        rate = max(float(false_alarms_per_hour), 1e-9)
+        return float(t["u"] + t["beta"] * max(0.0, math.log(t["rate_u"] / rate)))
+
+    def to_dict(self) -> dict[str, Any]:
+        tail = {k: {a: float(b) for a, b in v.items()} for k, v in self.tail.items()}
+        return {"features": list(FEATURES), "coef": self.coef.tolist(),
+                "settings": asdict(self.settings), "tail": tail,
+                "floor": None if self.floor is None else self.floor.tolist(), "source": self.source}
+
+    @classmethod
+    def from_dict(cls, raw: dict[str, Any]) -> "SpreadModel":
+        if list(raw.get("features", [])) != list(FEATURES):
+            raise ValueError(f"residual spread has features {raw.get('features')}, this code "
+                             f"expects {list(FEATURES)}: re-run `delan calibrate`")
+        coef = np.asarray(raw["coef"], dtype=float)
+        if coef.shape != (6, len(FEATURES)) or not np.all(np.isfinite(coef)) or np.any(coef < 0):
+            raise ValueError("residual spread: coef must be (6, K) finite and >= 0")
+        floor = raw.get("floor")
+        return cls(coef, StateSettings(**raw.get("settings", {})),
+                   {k: {a: float(b) for a, b in v.items()} for k, v in raw.get("tail", {}).items()},
+                   None if floor is None else np.asarray(floor, dtype=float), raw.get("source", ""))
+
+
+class ContactState:
+    """Causal state for the contact test: features, rest baseline; one call per sample."""
+
+    def __init__(self, spread: SpreadModel | None, settings: StateSettings | None = None) -> None:
+        self.spread = spread
+        self.settings = settings or (spread.settings if spread is not None else StateSettings())
+        self.reset()
+
+    def reset(self) -> None:
+        """A new stream: the next sample counts as a start."""
+        self._still_s = 0.0
+        self._since_change = 0.0
+        self._since_stop = math.inf  # a stream start is no program stop
+        self._moving: bool | None = None
+        self._prev_qd: np.ndarray | None = None
+        self.baseline = np.zeros(6)
+        self._fast = np.zeros(6)
+        self._settled = False
+        self._frozen_s = 0.0
+
+    def features(self, qd: np.ndarray, qdd: np.ndarray, inertial: np.ndarray, dt: float
+                 ) -> np.ndarray:
+        """Features (6, K) of this sample; ``inertial`` = H (a_raw - qdd) [N m]."""
+        st = self.settings
+        speed = float(np.max(np.abs(qd)))
+        moving = speed >= st.rest_speed
+        if self._moving is None or moving != self._moving:
+            self._since_change = 0.0
+        else:
+            self._since_change += dt
+        if self._moving and not moving:
+            self._since_stop = 0.0
+        else:
+            self._since_stop += dt
+        self._moving = moving
+        self._still_s = 0.0 if moving else self._still_s + dt
+        settled = self._still_s >= st.settle_s
+        f = np.empty((6, len(FEATURES)))
+        f[:, 0] = 1.0 if settled else 0.0
+        f[:, 1] = 0.0 if settled else 1.0
+        f[:, 2] = np.abs(qd)
+        f[:, 3] = np.abs(qdd)
+        f[:, 4] = np.mean(np.abs(qdd))
+        f[:, 5] = np.exp(-(qd / st.reversal_speed) ** 2) if moving else 0.0
+        f[:, 6] = math.exp(-self._since_change / st.transition_s)
+        f[:, 7] = 0.0 if moving else math.exp(-self._since_stop / st.after_stop_s)
+        f[:, 8] = np.abs(inertial)
+        return f
+
+    def update(self, r: np.ndarray, qd: np.ndarray, qdd: np.ndarray, H: np.ndarray, dt: float,
+               a_next: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Deviation r - b (6,), sigma (6,) (ones without a spread model) and the features;
+        ``a_next``: the forward velocity step / dt when the next sample is known
+        (``latency_samples: 1``: an abrupt stop shows one sample early in the currents)."""
+        a_raw = (qdd if self._prev_qd is None or dt <= 0 else (qd - self._prev_qd) / dt)
+        self._prev_qd = np.array(qd, dtype=float)
+        inertial = np.abs(H @ (a_raw - qdd))
+        if a_next is not None:
+            inertial = inertial + np.abs(H @ (a_next - qdd))
+        f = self.features(qd, qdd, inertial, dt)
+        settled = bool(f[0, 0])
+        st = self.settings
+        sigma = self.spread.sigma(f[None])[0] if self.spread is not None else np.ones(6)
+        if not settled:
+            self._settled = False
+            self._fast += min(1.0, dt / 0.05) * (r - self._fast)  # what the baseline starts from
+            self.baseline[:] = 0.0
+            return r.copy(), sigma, f
+        if not self._settled:  # just settled: the offset of the last ~50 ms is the zero
+            self._settled, self.baseline[:], self._frozen_s = True, self._fast, 0.0
+        dev = r - self.baseline
+        if self.spread is not None and np.any(np.abs(dev) > st.freeze_z * sigma):
+            self._frozen_s += dt
+            if self._frozen_s > st.hold_s:  # a new offset (stiction after a push): re-take it
+                self.baseline[:], self._frozen_s = r, 0.0
+        else:
+            self._frozen_s = 0.0
+            self.baseline += min(1.0, dt / st.baseline_s) * dev
+        return dev, sigma, f
+
+
+def statistic(dev: np.ndarray, sigma: np.ndarray, kind: str) -> np.ndarray:
+    """Test statistic per sample (N,) from deviations and sigmas (N, 6)."""
+    z = dev / sigma
+    return np.max(np.abs(z), axis=-1) if kind == "joint" else np.sum(z * z, axis=-1)
+
+
+def fit_spread(features: np.ndarray, dev: np.ndarray, settings: StateSettings | None = None,
+               source: str = "") -> SpreadModel:
+    """Non-negative least squares of |dev_j| (N, 6) on features (N, 6, K) per joint; sigma =
+    sqrt(pi / 2) x that (a Gaussian's std from its mean absolute value)."""
+    from scipy.optimize import nnls
+
+    coef = np.zeros((6, len(FEATURES)))
+    for j in range(6):
+        X, y = features[:, j], np.abs(dev[:, j])
+        scale = np.maximum(np.abs(X).max(0), 1e-12)
+        c, _ = nnls(X / scale, y)
+        coef[j] = c / scale * math.sqrt(math.pi / 2)
+    model = SpreadModel(coef, settings or StateSettings(), source=source)
+    # floor: the white noise at settled rest (sample-to-sample differences / sqrt 2)
+    rest = dev[features[:, 0, 0] > 0.5]
+    noise = (np.std(np.diff(rest, axis=0), axis=0) / math.sqrt(2) if rest.shape[0] > 10
+             else np.full(6, 1e-3))
+    model.floor = np.maximum(noise, 1e-3)
+    return model
+
+
+REGIMES = ("rest", "moving", "transient")
+
+
+def regime(features: np.ndarray) -> np.ndarray:
+    """Regime index per sample (N,) from features (N, 6, K): 0 settled rest, 2 within
+    ``transition_s`` of a start or stop of the arm, 1 the other (moving) samples; each has its own
+    tail."""
+    out = np.where(features[..., 0, 0] > 0.5, 0, 1)
+    return np.where(features[..., 0, 6] > math.exp(-1.0), 2, out)
+
+
+def fit_tail(stats: Iterable[tuple[np.ndarray, np.ndarray]], block_s: float = 1.0,
+             quantile: float = 0.9) -> dict[str, float]:
+    """Exponential tail of the 1-s block maxima of a statistic: pairs (times [s], values) per run
+    (0 where the sample belongs to another regime). u = the ``quantile`` of the block maxima,
+    beta = their mean excess over u, rate_u = blocks above u per hour of all the data."""
+    maxima: list[float] = []
+    hours = 0.0
+    for t, v in stats:
+        if t.size == 0:
+            continue
+        hours += (t[-1] - t[0] + np.median(np.diff(t)) if t.size > 1 else 0.0) / SECONDS_PER_HOUR
+        block = np.floor((t - t[0]) / block_s).astype(int)
+        maxima += [float(v[block == b].max()) for b in np.unique(block)]
+    m = np.asarray(maxima)
+    m = m[m > 0] if np.any(m > 0) else np.ones(1)  # blocks of this regime only
+    u = float(np.quantile(m, quantile))
+    excess = m[m > u] - u
+    beta = float(excess.mean()) if excess.size else 1.0
+    return {"u": u, "beta": beta, "rate_u": float(max(excess.size, 1) / max(hours, 1e-9)),
+            "blocks": float(m.size), "hours": float(hours), "max": float(m.max())}
