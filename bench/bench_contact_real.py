@@ -109,7 +109,7 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
         "force_max_ill_conditioned": float(fn[~gd].max()) if (~gd).any() else None,
         "well_conditioned_share": float(gd.mean())}
     for force in forces:
-        rows, false, err, quiet = [], 0, [], []
+        rows, false, err, err_on, quiet = [], 0, [], [], []
         for seed in seeds:
             for k, (name, rec, smin) in enumerate(data):
                 rng = np.random.default_rng([seed, k, int(force)])
@@ -125,6 +125,8 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
                 good = smin >= WELL_CONDITIONED
                 pushing = shape > 0
                 err.append((out.wrench[pushing & good, :3] - wrench[pushing & good, :3]))
+                on = pushing & good & out.collision  # while the push is flagged
+                err_on.append(out.wrench[on, :3] - wrench[on, :3])
                 window = np.zeros(t.size, dtype=bool)
                 for p in pushes:
                     window |= (t >= p["start"] - 0.05) & (t <= p["start"] + p["duration"] + AFTER_S)
@@ -132,6 +134,8 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
         level = {"false_events": false,
                  "false_per_hour": false / (seconds * len(seeds)) * 3600,
                  "wrench_rmse_xyz": np.sqrt(np.mean(np.concatenate(err) ** 2, axis=0)).tolist(),
+                 "wrench_rmse_flagged_xyz": np.sqrt(np.mean(np.concatenate(err_on) ** 2, axis=0))
+                 .tolist(), "wrench_flagged_samples": int(sum(len(e) for e in err_on)),
                  "force_p99_no_push": float(np.percentile(np.concatenate(quiet), 99))}
         for part, sel in (("rest", lambda r: not r["moving"]), ("moving", lambda r: r["moving"]),
                           ("all", lambda r: True)):
@@ -196,7 +200,9 @@ def main() -> None:
     config = EstimatorConfig.from_params(load_estimator_params(args.params))
     for item in filter(None, args.set.split(",")):
         key, value = item.split("=")
-        config = replace(config, **{key: type(getattr(config, key))(value)})
+        kind = type(getattr(config, key))
+        config = replace(config, **{key: value.lower() in ("1", "true") if kind is bool
+                                    else kind(value)})
     runs = held_out_runs(root)
     if args.runs:
         runs = [p for p in runs if any(part in p.stem for part in args.runs.split(","))]
@@ -217,7 +223,8 @@ def main() -> None:
                           f"({lv[p]['delay_ms_p50'] or float('nan'):.0f} ms)")
         print(f"| {f} N | {cell('rest')} | {cell('moving')} | {lv['false_events']} "
               f"({lv['false_per_hour']:.1f}) | "
-              + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_xyz"])
+              + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_xyz"]) + " (flagged: "
+              + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_flagged_xyz"]) + ")"
               + f" | {lv['force_p99_no_push']:.1f} |")
     for h in res["hand_pushes"]:
         print(f"{h['run']}: {len(h['events'])} events {h['events']}")

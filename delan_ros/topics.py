@@ -15,6 +15,9 @@ COLLISION = "/delan/collision"
 ESTIMATED_WRENCH = "/delan/wrench"  # sensorless tool wrench, frame tool0 (environment on the flange)
 # collision onset / release: diagnostic_msgs/DiagnosticArray (docs/estimation.md, "Collision events")
 COLLISION_EVENT = "/delan/collision_event"
+# wrench observability: diagnostic_msgs/DiagnosticArray on each change (docs/estimation.md, "Honest
+# wrench"): OK observable / no contact (wrench 0), WARN unobservable axes; per-axis std in values
+ESTIMATED_WRENCH_STATUS = "/delan/wrench_status"
 
 # Further RTDE signals kept in bags (Recording.extras): sensor_msgs/JointState, values in effort,
 # topic /rtde/<RTDE output name>.
@@ -51,6 +54,7 @@ MSG_TYPES: dict[str, str] = {
     COLLISION: "std_msgs/msg/Bool",
     ESTIMATED_WRENCH: "geometry_msgs/msg/WrenchStamped",
     COLLISION_EVENT: "diagnostic_msgs/msg/DiagnosticArray",
+    ESTIMATED_WRENCH_STATUS: "diagnostic_msgs/msg/DiagnosticArray",
     RTDE_FREEDRIVE: "std_msgs/msg/Bool",
     RTDE_TARGET_CURRENT: "sensor_msgs/msg/JointState",
     RTDE_TARGET_MOMENT: "sensor_msgs/msg/JointState",

@@ -41,6 +41,11 @@ estimator:
     # [N m s^2/rad] x |qdd| (causal estimate): model error grows with acceleration (inertia, friction
     # at velocity reversals); chosen on contact-free train-split runs (docs/estimation.md)
     threshold_acceleration: [40.0, 60.0, 20.0, 2.0, 2.0, 2.0]
+    # With a calibrated model (delan calibrate; delan train does it; the bundled model is) the
+    # thresholds above are not used: per joint z* x sigma(state) of the model's contact-free
+    # residual spread, z* from this one number (docs/estimation.md, "Contact sensing on the real arm")
+    false_alarms_per_hour: 0.1
+    contact_statistic: joint  # joint: per-joint thresholds; chi2: chi-square over the joints
     release_ratio: 0.5        # release below this fraction of the threshold ...
     release_s: 0.05           # ... held this long
     collision_without_model: false  # true: detection with the bare nominal model too (false collisions)
@@ -51,6 +56,9 @@ estimator:
     wrench_source: residual   # joint torque solved from: residual (observer) or external_torque
     wrench_damping: 0.05      # damped least squares near singularities (x the largest singular value)
     wrench_moment_test: 11.34 # wrench mode: moments under this chi-square(3) are 0 (a point force)
+    wrench_max_std: 25.0      # [N, N m] directions known worse are unobservable: left out (status
+                              # on delan/wrench_status, estimated_wrench_status_topic)
+    wrench_gate: true         # calibrated model: the wrench is 0 while no contact is detected
     # Collision gate: robot_mode_topic, safety_mode_topic (std_msgs/Int32, RTDE codes) and
     # freedrive_topic (std_msgs/Bool) pause detection unless running normally (topics.py defaults)
     diagnostics_period_s: 1.0 # /diagnostics publishing period

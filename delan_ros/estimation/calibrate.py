@@ -37,7 +37,7 @@ def fit_model_spread(model: Any, recordings: Sequence[Any], config: Any = None,
     feats, devs = [], []
     for rec in recordings:
         test = ContactTest(None, 1.0)
-        test.state = ContactState(None, settings)
+        test.state = ContactState(None, settings, keep_features=True)
         rows = _run(model, config, rec, test)
         feats.append(np.array([r[1] for r in rows]))
         devs.append(np.array([r[2] for r in rows]))
@@ -84,18 +84,21 @@ def write_spread(model_path: str | Path, spread: SpreadModel, out: str | Path | 
 
 def calibrate(model_path: str | Path, bags: Iterable[str | Path], robot: str | None = None,
               out: str | Path | None = None, config: Any = None,
-              settings: StateSettings | None = None) -> tuple[Path, SpreadModel]:
-    """Load the model, read the contact-free bags / CSV logs, fit, store. Returns (path, spread)."""
+              settings: StateSettings | None = None, topics: dict[str, str] | None = None
+              ) -> tuple[Path, SpreadModel]:
+    """Load the model, read the contact-free bags / CSV logs (``topics``: remapped input topics),
+    fit, store. Returns (path, spread)."""
     from delan_ros.estimation.core import make_model
 
     model = make_model(str(model_path), robot)
-    recordings = [_read(b, model.robot) for b in bags]
+    bags = list(bags)
+    recordings = [_read(b, model.robot, topics) for b in bags]
     spread = fit_model_spread(model, recordings, config,
                               source=", ".join(Path(b).name for b in bags), settings=settings)
     return write_spread(model_path, spread, out), spread
 
 
-def _read(path: str | Path, robot: str) -> Any:
+def _read(path: str | Path, robot: str, topics: dict[str, str] | None = None) -> Any:
     path = Path(path)
     if path.suffix == ".csv":
         from delan_ros.data.importers import import_csv
@@ -103,4 +106,4 @@ def _read(path: str | Path, robot: str) -> Any:
         return import_csv(path, robot)[0]
     from delan_ros.data.bags import read_bag
 
-    return read_bag(path, robot=robot, extras=False, kinematics=False)
+    return read_bag(path, robot=robot, topics=topics, extras=False, kinematics=False)

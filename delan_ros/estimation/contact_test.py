@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from delan_ros.estimation.observer import CollisionDetector
-from delan_ros.estimation.uncertainty import REGIMES, STATISTICS, ContactState, SpreadModel, regime
+from delan_ros.estimation.uncertainty import REGIMES, STATISTICS, ContactState, SpreadModel
 
 
 def spread_of(model: Any) -> SpreadModel | None:
@@ -36,7 +36,7 @@ class ContactTest:
                        else spread.z_threshold(false_alarms_per_hour, statistic, name)
                        for name in REGIMES]  # per regime: rest, moving, transient
         self.records: list[tuple] | None = [] if record or spread is None else None
-        self.state = ContactState(spread)
+        self.state = ContactState(spread, keep_features=self.records is not None)
         self.detector = CollisionDetector(np.ones(6), np.zeros(6), release_ratio, release_s)
         self.last_sigma = np.full(6, np.nan)
         self.merge_ns = int(merge_s * 1e9)
@@ -58,7 +58,7 @@ class ContactTest:
             self.records.append((stamp_ns, f, dev, sigma))
         if not detect or self.spread is None:
             return False, dev, sigma
-        level = self.levels[int(regime(f[None])[0])]
+        level = self.levels[self.state.regime]
         if self.statistic == "joint":
             thr = level * sigma
         else:  # every joint at the same ratio sqrt(chi2 / level)

@@ -67,6 +67,7 @@ class EstimatorConfig:
     false_alarms_per_hour: float = 0.1  # with a calibrated model (delan calibrate): the one knob
     contact_statistic: str = "joint"  # joint: per-joint z thresholds; chi2: over the joints
     wrench_gate: bool = True  # with a calibrated model: wrench 0 while no contact is detected
+    wrench_max_std: float = 25.0  # [N, N m] directions known worse are unobservable: left out
     max_gap_s: float = 0.1
     gravity: tuple[float, ...] = (0.0, 0.0, -9.81)
     payload_mass: float = 0.0
@@ -131,7 +132,8 @@ class EstimatorConfig:
         """The wrench estimator's settings (ValueError when they are not valid)."""
         return WrenchConfig(mode=self.wrench_mode, source=self.wrench_source,
                             damping=float(self.wrench_damping),
-                            moment_test=float(self.wrench_moment_test))
+                            moment_test=float(self.wrench_moment_test),
+                            max_std=float(self.wrench_max_std))
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> "EstimatorConfig":

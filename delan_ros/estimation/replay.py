@@ -93,6 +93,10 @@ def build_report(out: BatchOutput, *, bag: Path, model_name: str, robot: str, co
                       "threshold_static": list(config.threshold_static),
                       "threshold_velocity": list(config.threshold_velocity),
                       "threshold_acceleration": list(config.threshold_acceleration),
+                      # calibrated model: thresholds z* sigma(x) from one false-alarm rate
+                      "thresholds": ("calibrated residual spread, false_alarms_per_hour "
+                                     f"{config.false_alarms_per_hour:g}, {config.contact_statistic}"
+                                     if out.residual_sigma is not None else "static (params)"),
                       "observer_gain": list(config.observer_gain)},
         "throughput": {"samples_per_s": n / compute_s if compute_s > 0 else None,
                        "samples_per_s_with_io": n / total_s if total_s > 0 else None,
@@ -101,7 +105,13 @@ def build_report(out: BatchOutput, *, bag: Path, model_name: str, robot: str, co
     if out.wrench is not None and n:
         report["wrench"] = {"frame_id": T.TOOL_FRAME, "mode": config.wrench_mode,
                             "source": config.wrench_source, **_stats(out.wrench),
-                            "std_mean": out.wrench_std.mean(0).tolist()}
+                            "std_mean": out.wrench_std.mean(0).tolist(),
+                            # share of the samples whose axis can be told (std < wrench_max_std)
+                            "observable_share": (out.wrench_std < config.wrench_max_std)
+                            .mean(0).tolist(),
+                            # calibrated model + wrench_gate: 0 outside detected contacts
+                            "published_while": ("contact" if config.wrench_gate
+                                                and out.residual_sigma is not None else "always")}
     if out.sensor_torque is not None:
         diff = out.external_torque - out.sensor_torque
         report["sensor_comparison"] = {
@@ -261,6 +271,11 @@ def format_summary(report: dict[str, Any]) -> str:
                      f"peak {ev['peak_residual']:.1f} N m on joint {ev['peak_joint']}")
     if len(col["events"]) > 5:
         lines.append(f"  ... {len(col['events']) - 5} more in the report")
+    lines.append(f"collision thresholds: {col.get('thresholds', 'static (params)')}")
+    if "wrench" in report and "observable_share" in report["wrench"]:
+        w = report["wrench"]
+        lines.append(f"wrench (published while: {w['published_while']}): observable share "
+                     "fx fy fz mx my mz " + " ".join(f"{v:.2f}" for v in w["observable_share"]))
     thr = report["throughput"]
     lines.append(f"throughput: {thr['samples_per_s']:.0f} samples/s (estimator), "
                  f"{thr['samples_per_s_with_io']:.0f} samples/s with bag I/O")

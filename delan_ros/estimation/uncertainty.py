@@ -107,11 +107,22 @@ class SpreadModel:
 
 
 class ContactState:
-    """Causal state for the contact test: features, rest baseline; one call per sample."""
+    """Causal state for the contact test: features, rest baseline; one call per sample.
 
-    def __init__(self, spread: SpreadModel | None, settings: StateSettings | None = None) -> None:
+    ``keep_features``: :meth:`update` also returns the feature matrix (6, K) (calibration); else
+    sigma is computed from the same signals without building it (the per-sample path) and the
+    third return value is None. ``regime`` holds the last sample's regime (:data:`REGIMES` index).
+    """
+
+    def __init__(self, spread: SpreadModel | None, settings: StateSettings | None = None,
+                 keep_features: bool = False) -> None:
         self.spread = spread
         self.settings = settings or (spread.settings if spread is not None else StateSettings())
+        self.keep_features = keep_features or spread is None
+        if spread is not None:
+            c = spread.coef.T.copy()  # (K, 6): one row per feature
+            self._c = c
+            self._floor = spread.floor if spread.floor is not None else np.full(6, 1e-3)
         self.reset()
 
     def reset(self) -> None:
@@ -125,13 +136,12 @@ class ContactState:
         self._fast = np.zeros(6)
         self._settled = False
         self._frozen_s = 0.0
+        self.regime = 2
 
-    def features(self, qd: np.ndarray, qdd: np.ndarray, inertial: np.ndarray, dt: float
-                 ) -> np.ndarray:
-        """Features (6, K) of this sample; ``inertial`` = H (a_raw - qdd) [N m]."""
+    def _signals(self, qd: np.ndarray, dt: float) -> tuple[bool, bool, float, float]:
+        """(moving, settled, start / stop feature, after-stop feature) of this sample."""
         st = self.settings
-        speed = float(np.max(np.abs(qd)))
-        moving = speed >= st.rest_speed
+        moving = float(np.abs(qd).max()) >= st.rest_speed
         if self._moving is None or moving != self._moving:
             self._since_change = 0.0
         else:
@@ -143,32 +153,39 @@ class ContactState:
         self._moving = moving
         self._still_s = 0.0 if moving else self._still_s + dt
         settled = self._still_s >= st.settle_s
-        f = np.empty((6, len(FEATURES)))
-        f[:, 0] = 1.0 if settled else 0.0
-        f[:, 1] = 0.0 if settled else 1.0
-        f[:, 2] = np.abs(qd)
-        f[:, 3] = np.abs(qdd)
-        f[:, 4] = np.mean(np.abs(qdd))
-        f[:, 5] = np.exp(-(qd / st.reversal_speed) ** 2) if moving else 0.0
-        f[:, 6] = math.exp(-self._since_change / st.transition_s)
-        f[:, 7] = 0.0 if moving else math.exp(-self._since_stop / st.after_stop_s)
-        f[:, 8] = np.abs(inertial)
-        return f
+        transition = math.exp(-self._since_change / st.transition_s)
+        after = 0.0 if moving else math.exp(-self._since_stop / st.after_stop_s)
+        self.regime = 2 if transition > _TRANSIENT else (0 if settled else 1)
+        return moving, settled, transition, after
 
     def update(self, r: np.ndarray, qd: np.ndarray, qdd: np.ndarray, H: np.ndarray, dt: float,
-               a_next: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Deviation r - b (6,), sigma (6,) (ones without a spread model) and the features;
-        ``a_next``: the forward velocity step / dt when the next sample is known
-        (``latency_samples: 1``: an abrupt stop shows one sample early in the currents)."""
+               a_next: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Deviation r - b (6,), sigma (6,) (ones without a spread model) and the features (None
+        unless ``keep_features``); ``a_next``: the forward velocity step / dt when the next sample
+        is known (``latency_samples: 1``: an abrupt stop shows one sample early in the currents)."""
+        st = self.settings
         a_raw = (qdd if self._prev_qd is None or dt <= 0 else (qd - self._prev_qd) / dt)
-        self._prev_qd = np.array(qd, dtype=float)
+        self._prev_qd = qd.copy()
         inertial = np.abs(H @ (a_raw - qdd))
         if a_next is not None:
-            inertial = inertial + np.abs(H @ (a_next - qdd))
-        f = self.features(qd, qdd, inertial, dt)
-        settled = bool(f[0, 0])
-        st = self.settings
-        sigma = self.spread.sigma(f[None])[0] if self.spread is not None else np.ones(6)
+            inertial += np.abs(H @ (a_next - qdd))
+        moving, settled, transition, after = self._signals(qd, dt)
+        aqd, aqdd = np.abs(qd), np.abs(qdd)
+        reversal = np.exp(-(qd / st.reversal_speed) ** 2) if moving else np.zeros(6)
+        f = None
+        if self.keep_features:
+            f = np.empty((6, len(FEATURES)))
+            f[:, 0], f[:, 1] = float(settled), float(not settled)
+            f[:, 2], f[:, 3], f[:, 4] = aqd, aqdd, aqdd.mean()
+            f[:, 5], f[:, 6], f[:, 7], f[:, 8] = reversal, transition, after, inertial
+        if self.spread is None:
+            sigma = np.ones(6)
+        else:
+            c = self._c
+            sigma = (c[0] if settled else c[1]) + c[2] * aqd + c[3] * aqdd + c[4] * aqdd.mean() \
+                + c[5] * reversal + c[6] * transition + c[7] * after + c[8] * inertial
+            np.maximum(sigma, self._floor, out=sigma)
         if not settled:
             self._settled = False
             self._fast += min(1.0, dt / 0.05) * (r - self._fast)  # what the baseline starts from
@@ -185,6 +202,9 @@ class ContactState:
             self._frozen_s = 0.0
             self.baseline += min(1.0, dt / st.baseline_s) * dev
         return dev, sigma, f
+
+
+_TRANSIENT = math.exp(-1.0)  # start / stop feature above it: the transient regime
 
 
 def statistic(dev: np.ndarray, sigma: np.ndarray, kind: str) -> np.ndarray:

@@ -18,7 +18,12 @@ torque, tau_ext = J_tool0(q)^T F, with the model's own kinematics (no ROS).
   minus that of the 6-D solve is chi-square with 3 dof when the moment is zero (it is
   M^T Cov(M)^-1 M of the 6-D solve); below ``moment_test`` the sample gets the point-force
   solution (moments 0, less noise in the force). ``moment_test`` = 0: always 6-D.
-* Uncertainty: per-axis standard deviation sqrt(diag(P diag(sigma^2) P^T)), P the solve's map.
+* Uncertainty: per-axis standard deviation sqrt(diag(P diag(sigma^2) P^T)), P the solve's map;
+  sigma per sample from the calibrated residual spread when the model has one (core).
+* Observability: a direction of the weighted map whose std 1 / s_i exceeds ``max_std`` cannot be
+  told from these torques: it is left out (the estimate is projected onto the observable
+  subspace) and its variance counts as max_std^2 in the std, so an axis along it reports
+  std >= max_std (:func:`observable`: False) instead of hundreds of newtons with full confidence.
 * Bias: :meth:`WrenchEstimator.zero` subtracts the mean of the recent raw estimates from then on,
   as users zero an F/T sensor before a task.
 """
@@ -89,9 +94,10 @@ class WrenchConfig:
         if self.source not in WRENCH_SOURCES:
             raise ValueError(f"wrench_source must be one of {WRENCH_SOURCES}, got {self.source!r}")
         if (not self.damping >= 0 or not self.singular_epsilon > 0 or self.zero_samples < 1
-                or not 0 <= self.moment_test < np.inf):
+                or not 0 <= self.moment_test < np.inf or not self.max_std > 0):
             raise ValueError("wrench_damping >= 0, wrench_singular_epsilon > 0, "
-                             "wrench_zero_samples >= 1 and finite wrench_moment_test >= 0 required")
+                             "wrench_zero_samples >= 1, finite wrench_moment_test >= 0 and "
+                             "wrench_max_std > 0 required")
 
 
 def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig
@@ -144,6 +150,20 @@ def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wren
     F[point, :3], F[point, 3:] = Fv[point], 0.0
     std[point, :3] = std_v[point]
     return F, std
+
+
+def observable(std: np.ndarray, config: WrenchConfig) -> np.ndarray:
+    """Per axis: True where the std stays below ``max_std`` (the axis can be told)."""
+    return np.asarray(std) < config.max_std
+
+
+def status_text(contact: bool, axes_ok: np.ndarray) -> tuple[int, str]:
+    """(level 0 OK / 1 WARN, message) of the wrench output for /delan/wrench_status."""
+    names = ("fx", "fy", "fz", "mx", "my", "mz")
+    if not contact:
+        return 0, "no contact: wrench 0"
+    hidden = [n for n, ok in zip(names, axes_ok) if not ok]
+    return (1, "unobservable: " + " ".join(hidden)) if hidden else (0, "observable")
 
 
 class WrenchEstimator:

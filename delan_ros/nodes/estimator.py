@@ -43,6 +43,7 @@ TOPIC_DEFAULTS: dict[str, str] = {key: T.relative(topic) for key, topic in {
     "external_torque_topic": T.EXTERNAL_TORQUE, "collision_residual_topic": T.COLLISION_RESIDUAL,
     "collision_topic": T.COLLISION, "estimated_wrench_topic": T.ESTIMATED_WRENCH,
     "collision_event_topic": T.COLLISION_EVENT, "robot_mode_topic": T.RTDE_ROBOT_MODE,
+    "estimated_wrench_status_topic": T.ESTIMATED_WRENCH_STATUS,
     "safety_mode_topic": T.RTDE_SAFETY_MODE, "freedrive_topic": T.RTDE_FREEDRIVE,
     "tcp_pose_topic": T.TCP_POSE_BROADCASTER,
 }.items()}  # relative names: --ros-args -r __ns:=/ur moves them all
@@ -115,6 +116,9 @@ class EstimatorNode(Node):
         self.pub_collision = self.create_publisher(Bool, p["collision_topic"], pub_qos)
         self.pub_wrench = self.create_publisher(WrenchStamped, p["estimated_wrench_topic"], pub_qos)
         self.pub_event = self.create_publisher(DiagnosticArray, p["collision_event_topic"], pub_qos)
+        self.pub_wrench_status = self.create_publisher(
+            DiagnosticArray, p["estimated_wrench_status_topic"], pub_qos)
+        self._wrench_status: tuple[int, str] | None = None
         self._wrench_msg = WrenchStamped()
         self._wrench_msg.header.frame_id = T.TOOL_FRAME
         self._event_open = False
@@ -312,6 +316,7 @@ class EstimatorNode(Node):
         f, m = w.wrench.force, w.wrench.torque
         f.x, f.y, f.z, m.x, m.y, m.z = (float(x) for x in out.wrench)
         self.pub_wrench.publish(w)
+        self._publish_wrench_status(out)
         if bool(out.collision) != self._event_open:
             self._event_open = bool(out.collision)
             self._publish_event(out.stamp_ns)
@@ -319,6 +324,25 @@ class EstimatorNode(Node):
         now = time.perf_counter()
         self._latency.append(now - t_in)
         self._emit_times.append(now)
+
+    def _publish_wrench_status(self, out: Any) -> None:
+        """Wrench observability on the status topic, on each change (wrench.status_text)."""
+        from delan_ros.estimation.wrench import observable, status_text
+
+        gated = self.core.contact is not None and self.config.wrench_gate
+        state = status_text(bool(out.collision) or not gated,
+                            observable(out.wrench_std, self.core.wrench.config))
+        if state == self._wrench_status:
+            return
+        self._wrench_status = state
+        status = DiagnosticStatus(name="delan_ros: wrench", hardware_id=self.core.model.robot,
+                                  level=DiagnosticStatus.WARN if state[0] else DiagnosticStatus.OK,
+                                  message=state[1])
+        status.values = [KeyValue(key=f"std_{n}", value=f"{x:.3g}") for n, x in
+                         zip(("fx", "fy", "fz", "mx", "my", "mz"), out.wrench_std)]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(out.stamp_ns, 1_000_000_000)
+        self.pub_wrench_status.publish(msg)
 
     def _publish_event(self, stamp_ns: int) -> None:
         """Collision onset / release on the event topic (DiagnosticArray, header = that stamp)."""
@@ -378,7 +402,12 @@ class EstimatorNode(Node):
                   "wrench_jacobian": self.core.wrench.source_name,
                   "wrench_std": " ".join(f"{x:.3g}" for x in self.core.wrench.last_std),
                   "wrench_std_source": self.core.wrench_sigma_source,
-                  "wrench_bias": " ".join(f"{x:.3g}" for x in self.core.wrench.bias)}
+                  "wrench_bias": " ".join(f"{x:.3g}" for x in self.core.wrench.bias),
+                  "wrench_status": self._wrench_status[1] if self._wrench_status else "",
+                  "collision_thresholds": (
+                      f"calibrated (false_alarms_per_hour {self.config.false_alarms_per_hour:g}, "
+                      f"{self.config.contact_statistic})" if self.core.contact is not None
+                      else "static (params)")}
         status.values = [KeyValue(key=k, value=v) for k, v in values.items()]
         array = DiagnosticArray(status=[status])
         array.header.stamp = self.get_clock().now().to_msg()

@@ -40,7 +40,23 @@ def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainC
             f"{m['samples_per_second']:.0f} samples/s\n"
             f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
             + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}")
+    text += "\n" + _calibrate_after_training(out, bags, robot_model.name, topics)
     return result, text
+
+
+def _calibrate_after_training(out: Path, bags: Sequence[Path], robot: str,
+                              topics: dict[str, str] | None) -> str:
+    """`delan calibrate` on the training data (contact-free by assumption): the residual spread
+    the estimator's thresholds come from (estimation/calibrate.py); a failure is one line."""
+    from delan_ros.estimation.calibrate import calibrate
+
+    try:
+        _, spread = calibrate(out, bags, robot=robot, topics=topics)
+    except (ValueError, RuntimeError, FloatingPointError) as error:
+        return f"WARNING: residual spread not calibrated ({error}); run `delan calibrate {out} BAGS`"
+    level = spread.z_threshold(0.1, "joint", "moving")
+    return (f"residual spread calibrated on the training data (collision thresholds from "
+            f"false_alarms_per_hour; moving z {level:.1f} at 0.1/h)")
 
 
 def evaluate_files(model_path: Path, bags: Sequence[Path], report: Path, *,

@@ -69,7 +69,8 @@ def test_learned_jacobian_is_the_one_the_model_maps_the_wrench_with(robot, name)
     J = jac(q)
     np.testing.assert_allclose(np.einsum("nij,ni->nj", J, F), tau, atol=1e-9)
     assert np.abs(J - tool_jacobian(None, robot)[0](q)).max() > 1e-3  # not the nominal one
-    F_back, _ = solve_wrench(J, tau, np.ones(6), WrenchConfig(damping=0.0))
+    # every direction kept (max_std inf): the random learned J has weakly observable directions
+    F_back, _ = solve_wrench(J, tau, np.ones(6), WrenchConfig(damping=0.0, max_std=np.inf))
     np.testing.assert_allclose(F_back, F, atol=1e-6)
 
 
