@@ -162,7 +162,7 @@ def hand_pushes(model_file: str, root: Path, config: EstimatorConfig) -> list[di
     return out
 
 
-def plot(results: dict, path: Path) -> None:
+def plot(results: dict, path: Path, baseline: dict | None = None) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -170,9 +170,13 @@ def plot(results: dict, path: Path) -> None:
 
     forces = sorted(int(k) for k in results["levels"])
     fig, ax = plt.subplots(figsize=(5, 3.4))
-    for part, style in (("rest", "o-"), ("moving", "s--")):
-        share = [results["levels"][str(f)][part]["share"] for f in forces]
-        ax.plot(forces, [100 * (s or 0) for s in share], style, label=part)
+    for res, tag, alpha in ((results, "", 1.0), (baseline, " (baseline)", 0.45)):
+        if res is None:
+            continue
+        for part, style, color in (("rest", "o-", "C0"), ("moving", "s--", "C1")):
+            share = [res["levels"][str(f)][part]["share"] for f in forces]
+            ax.plot(forces, [100 * (s or 0) for s in share], style, color=color, alpha=alpha,
+                    label=part + tag)
     ax.set_xlabel("push force at tool0 [N]")
     ax.set_ylabel("observable pushes detected [%]")
     ax.set_ylim(0, 105)
@@ -195,6 +199,7 @@ def main() -> None:
     parser.add_argument("--set", default="", help="config overrides, e.g. contact_statistic=chi2")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--plot", type=Path)
+    parser.add_argument("--baseline", type=Path, help="a --json of another run, drawn faded")
     args = parser.parse_args()
     root = args.shared / "data" / "ur10e_real"
     config = EstimatorConfig.from_params(load_estimator_params(args.params))
@@ -231,7 +236,7 @@ def main() -> None:
     if args.json:
         args.json.write_text(json.dumps(res, indent=1, default=float))
     if args.plot:
-        plot(res, args.plot)
+        plot(res, args.plot, json.loads(args.baseline.read_text()) if args.baseline else None)
     print(f"wall {res['seconds_wall']:.0f} s")
 
 

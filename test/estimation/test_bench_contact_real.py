@@ -1,0 +1,30 @@
+"""CI-sized run of bench/bench_contact_real.py: two held-out static poses of the real UR10e, one
+seed of 20 N pushes, through the script itself (its JSON). Skipped without ../shared."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def test_contact_benchmark_on_two_static_poses(ur10e_real, tmp_path) -> None:
+    out = tmp_path / "bench.json"
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, str(REPO / "bench" / "bench_contact_real.py"),
+                    "--shared", str(ur10e_real.parents[1]), "--runs", "p2,p5", "--seeds", "0",
+                    "--forces", "20", "--json", str(out), "--plot", str(tmp_path / "c.png")],
+                   check=True, env=env, capture_output=True, timeout=600)
+    res = json.loads(out.read_text())
+    assert res["runs"] == ["ur-20_01_17-p2", "ur-20_01_17-p5"]
+    assert res["contact_free"]["events"] == 0
+    level = res["levels"]["20"]
+    assert level["false_events"] == 0
+    rest = level["rest"]
+    assert rest["observable"] >= 3 and rest["detected"] >= 0.75 * rest["observable"], rest
+    assert level["moving"]["pushes"] == 0  # static poses
+    assert len(res["hand_pushes"]) == 2 and (tmp_path / "c.png").stat().st_size > 0
