@@ -124,7 +124,7 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     x = (P @ tau[..., None])[..., 0]
     std = np.sqrt(np.einsum("nij,nj,nij->ni", P, sigma ** 2, P)
                   # the left-out directions: unknown beyond max_std
-                  + np.einsum("nki,nk->ni", Vt ** 2, hidden * config.max_std ** 2))
+                  + np.einsum("nki,nk->ni", Vt ** 2, np.where(hidden, config.max_std ** 2, 0.0)))
     chi2 = np.sum((((A @ x[..., None])[..., 0] - tau) * w) ** 2, axis=1)
     return x, std, chi2
 
