@@ -40,7 +40,11 @@ def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainC
             f"{m['samples_per_second']:.0f} samples/s\n"
             f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
             + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}")
-    text += "\n" + _calibrate_after_training(out, bags, robot_model.name, topics)
+    if ds.has_wrench and np.any(np.abs(ds.wrench[ds.wrench_valid]) > 1.0):
+        text += (f"\nresidual spread not calibrated: the training data has external forces (the "
+                 f"F/T topic); run `delan calibrate {out} BAGS` on contact-free recordings")
+    else:
+        text += "\n" + _calibrate_after_training(out, bags, robot_model.name, topics)
     return result, text
 
 
