@@ -33,8 +33,12 @@ import numpy as np
 from delan_ros.data.datasets import standard_split
 from delan_ros.data.importers import import_csv
 from delan_ros.estimation.contacts import add_push, push_profile, push_schedule
-from delan_ros.estimation.core import (EstimatorConfig, EstimatorCore, load_estimator_params,
-                                       make_model)
+from delan_ros.estimation.core import (
+    EstimatorConfig,
+    EstimatorCore,
+    load_estimator_params,
+    make_model,
+)
 from delan_ros.resources import params_path, resource_dir
 
 FORCES = (10.0, 20.0, 40.0)
@@ -124,7 +128,7 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
                 false += f
                 good = smin >= WELL_CONDITIONED
                 pushing = shape > 0
-                err.append((out.wrench[pushing & good, :3] - wrench[pushing & good, :3]))
+                err.append(out.wrench[pushing & good, :3] - wrench[pushing & good, :3])
                 on = pushing & good & out.collision  # while the push is flagged
                 err_on.append(out.wrench[on, :3] - wrench[on, :3])
                 window = np.zeros(t.size, dtype=bool)
@@ -224,8 +228,9 @@ def main() -> None:
     print("| force | rest: detected / observable (delay p50) | moving | false events (per h) | "
           "wrench RMSE x / y / z [N] | \\|F\\| p99 no push [N] |")
     for f, lv in res["levels"].items():
-        cell = lambda p: (f"{lv[p]['detected']} / {lv[p]['observable']} "
-                          f"({lv[p]['delay_ms_p50'] or float('nan'):.0f} ms)")
+        def cell(p: str, lv: dict = lv) -> str:
+            return (f"{lv[p]['detected']} / {lv[p]['observable']} "
+                    f"({lv[p]['delay_ms_p50'] or float('nan'):.0f} ms)")
         print(f"| {f} N | {cell('rest')} | {cell('moving')} | {lv['false_events']} "
               f"({lv['false_per_hour']:.1f}) | "
               + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_xyz"]) + " (flagged: "

@@ -5,15 +5,25 @@ sets its collision thresholds from one target false-alarm rate. Re-runnable on a
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import replace
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import numpy as np
 
 from delan_ros.estimation.contact_test import ContactTest
-from delan_ros.estimation.uncertainty import (ContactState, StateSettings, STATISTICS, SpreadModel, fit_spread, fit_tail,
-                                              REGIMES, regime, statistic)
+from delan_ros.estimation.uncertainty import (
+    REGIMES,
+    STATISTICS,
+    ContactState,
+    SpreadModel,
+    StateSettings,
+    fit_spread,
+    fit_tail,
+    regime,
+    statistic,
+)
 
 
 def _run(model: Any, config: Any, rec: Any, test: ContactTest) -> list[tuple]:

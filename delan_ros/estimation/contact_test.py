@@ -11,7 +11,12 @@ from typing import Any
 import numpy as np
 
 from delan_ros.estimation.observer import CollisionDetector
-from delan_ros.estimation.uncertainty import REGIMES, STATISTICS, ContactState, SpreadModel
+from delan_ros.estimation.uncertainty import (
+    REGIMES,
+    STATISTICS,
+    ContactState,
+    SpreadModel,
+)
 
 
 def spread_of(model: Any) -> SpreadModel | None:
@@ -77,7 +82,7 @@ class ContactTest:
             prev.joints += [j for j in new.joints if j not in prev.joints]
             if abs(new.peak_residual) > abs(prev.peak_residual):
                 prev.peak_joint, prev.peak_residual = new.peak_joint, new.peak_residual
-            det._event = prev  # noqa: SLF001 - the detector continues the merged event
+            det._event = prev  # the detector continues the merged event
         if det.events and (flag or lingering):
             det.events[-1].end_ns = stamp_ns
         if not flag and lingering:

@@ -32,8 +32,9 @@ bench/bench_contact_real.py measures both.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -93,7 +94,7 @@ class SpreadModel:
                 "floor": None if self.floor is None else self.floor.tolist(), "source": self.source}
 
     @classmethod
-    def from_dict(cls, raw: dict[str, Any]) -> "SpreadModel":
+    def from_dict(cls, raw: dict[str, Any]) -> SpreadModel:
         if list(raw.get("features", [])) != list(FEATURES):
             raise ValueError(f"residual spread has features {raw.get('features')}, this code "
                              f"expects {list(FEATURES)}: re-run `delan calibrate`")

@@ -9,7 +9,12 @@ import pytest
 
 from delan_ros.data.importers import import_csv
 from delan_ros.estimation.contacts import add_push, push_profile
-from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, load_estimator_params, make_model
+from delan_ros.estimation.core import (
+    EstimatorConfig,
+    EstimatorCore,
+    load_estimator_params,
+    make_model,
+)
 from delan_ros.resources import resource_dir
 
 

@@ -31,8 +31,9 @@ def test_wrench_and_its_status_follow_the_detected_push(ur10e_real) -> None:
     k = slice(0, 500)  # 5 s at 100 Hz
     t = (rec.stamps[k] - rec.stamps[0]) * 1e-9
     push = {"start": 3.0, "duration": 0.6, "force": np.array([0.0, 0.0, -40.0])}
-    force, shape = push_profile(t, [push])
-    current, _, _ = add_push(make_model(MODEL, "ur10e").robot_model, rec.q[k], rec.current[k], force)
+    force, _ = push_profile(t, [push])
+    robot = make_model(MODEL, "ur10e").robot_model
+    current, _, _ = add_push(robot, rec.q[k], rec.current[k], force)
     names = list(rec.joint_names)
     rclpy.init()
     try:
@@ -48,7 +49,8 @@ def test_wrench_and_its_status_follow_the_detected_push(ur10e_real) -> None:
         ex = SingleThreadedExecutor()
         ex.add_node(est)
         ex.add_node(player)
-        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in player.pub.values())
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1
+                                          for p in player.pub.values())
                           and est.pub_wrench_status.get_subscription_count() >= 1, 20.0)
         msgs = []
         for j, s in enumerate(rec.stamps[k].tolist()):
@@ -74,7 +76,8 @@ def test_wrench_and_its_status_follow_the_detected_push(ur10e_real) -> None:
     assert messages[0] == "no contact: wrench 0"
     assert any(m == "observable" or m.startswith("unobservable") for m in messages[1:])
     assert messages[-1] == "no contact: wrench 0" and len(messages) <= 8  # on change only
-    on = [(stamp_of(s) - rec.stamps[0]) * 1e-9 for s in status if s.status[0].message != messages[0]]
+    on = [(stamp_of(s) - rec.stamps[0]) * 1e-9 for s in status
+          if s.status[0].message != messages[0]]
     assert 3.0 <= on[0] <= 3.6
     values = {kv.key: kv.value for kv in diags[-1].status[0].values}
     assert values["collision_thresholds"].startswith("calibrated")
