@@ -63,6 +63,15 @@ def conditioning(robot, q: np.ndarray) -> np.ndarray:
     return np.linalg.svd(J[:, :3, :], compute_uv=False)[:, -1]
 
 
+def fresh_core(model, config: EstimatorConfig) -> EstimatorCore:
+    """A core for a new run; a model with state (presliding) starts fresh too (a new core does
+    not reset it: the order of the runs would change the results)."""
+    reset = getattr(model, "reset_state", None)
+    if callable(reset):
+        reset()
+    return EstimatorCore(model, config)
+
+
 def rises(flags: np.ndarray) -> np.ndarray:
     return np.flatnonzero(flags & ~np.concatenate([[False], flags[:-1]]))
 
@@ -98,7 +107,7 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
     # contact-free: false events and |F| where nothing pushes
     free_events, free_f = 0, []
     for name, rec, smin in data:
-        core = EstimatorCore(model, config)
+        core = fresh_core(model, config)
         out = core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
         free_events += len(out.events)
         good = smin >= WELL_CONDITIONED
@@ -121,7 +130,7 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
                 pushes = push_schedule(t, rng, force)
                 fb, shape = push_profile(t, pushes)
                 current, wrench, tau = add_push(robot, rec.q, rec.current, fb)
-                core = EstimatorCore(model, config)
+                core = fresh_core(model, config)
                 out = core.process_batch(rec.stamps, rec.q, rec.qd, current)
                 r, f = score_run(t, out.collision, pushes, tau, rec.qd)
                 rows += r
@@ -158,7 +167,7 @@ def hand_pushes(model_file: str, root: Path, config: EstimatorConfig) -> list[di
     out = []
     for path in standard_split("contact", root):
         rec, _ = import_csv(path, "ur10e")
-        res = EstimatorCore(model, config).process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+        res = fresh_core(model, config).process_batch(rec.stamps, rec.q, rec.qd, rec.current)
         t0 = rec.stamps[0]
         out.append({"run": path.stem, "events": [
             (round((e.start_ns - t0) * 1e-9, 2), round((e.end_ns - e.start_ns) * 1e-9, 2),

@@ -29,6 +29,9 @@ from delan_ros.estimation.uncertainty import (
 def _run(model: Any, config: Any, rec: Any, test: ContactTest) -> list[tuple]:
     from delan_ros.estimation.core import EstimatorCore
 
+    reset = getattr(model, "reset_state", None)
+    if callable(reset):  # a model with state (presliding): every recording starts fresh
+        reset()
     core = EstimatorCore(model, replace(config, collision_without_model=True))
     core.contact = test
     core.detector = test.detector

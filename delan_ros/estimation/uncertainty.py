@@ -224,7 +224,7 @@ def fit_spread(features: np.ndarray, dev: np.ndarray, settings: StateSettings | 
     for j in range(6):
         X, y = features[:, j], np.abs(dev[:, j])
         scale = np.maximum(np.abs(X).max(0), 1e-12)
-        c, _ = nnls(X / scale, y)
+        c, _ = nnls(X / scale, y, maxiter=100 * X.shape[1])
         coef[j] = c / scale * math.sqrt(math.pi / 2)
     model = SpreadModel(coef, settings or StateSettings(), source=source)
     # floor: the white noise at settled rest (sample-to-sample differences / sqrt 2)
