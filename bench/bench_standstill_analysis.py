@@ -302,7 +302,8 @@ def main() -> None:
         print(name, {k: np.round(v, 4) for k, v in report[f"{name}_rest_at_ends"].items()})
 
     base = {name: {"r2_mean": float(np.mean(1 - (data[name][1] ** 2).mean(0) / data[name][0].current.var(0))),
-                   "rmse": np.sqrt((data[name][1] ** 2).mean(0)).tolist()} for name in ("test_same", "test_ptp", "static")}
+                   "rmse": np.sqrt((data[name][1] ** 2).mean(0)).tolist()}
+            for name in ("test_same", "test_ptp", "static")}
     report["feature_fits"] = {"model as it is": base, **feature_fits(data, load_robot("ur10e"))}
     for key, row in report["feature_fits"].items():
         print(f"{key:50s} test_same {row['test_same']['r2_mean']:.4f} test_ptp {row['test_ptp']['r2_mean']:.4f} "

@@ -110,13 +110,16 @@ class Moments:
 class ReplayStats:
     """What the report says of the outputs, accumulated piece by piece (nothing kept per sample)."""
 
-    def __init__(self) -> None:
+    def __init__(self, max_std: float = np.inf) -> None:
+        self.max_std = max_std  # wrench axes with a larger std are unobservable (wrench_max_std)
         self.samples = 0
+        self.calibrated = False  # thresholds from the model's residual spread (delan calibrate)
         self.first_ns = self.last_ns = 0
         self.flagged = 0
         self.measured, self.error = Moments(), Moments()
         self.external, self.residual = Moments(), Moments()
         self.wrench, self.wrench_std, self.wrench_error = Moments(), Moments(), Moments()
+        self.observable = Moments()  # per axis: 1 where its std < max_std
         self.sensor, self.ext_vs_sensor, self.residual_vs_sensor = Moments(), Moments(), Moments()
 
     def add(self, out: BatchOutput, sensed_wrench: np.ndarray | None = None) -> None:
@@ -132,9 +135,11 @@ class ReplayStats:
         self.error.add(out.measured_current - out.predicted_current)
         self.external.add(out.external_torque)
         self.residual.add(out.residual)
+        self.calibrated = self.calibrated or out.residual_sigma is not None
         if out.wrench is not None:
             self.wrench.add(out.wrench)
             self.wrench_std.add(out.wrench_std)
+            self.observable.add((out.wrench_std < self.max_std).astype(float))
             if sensed_wrench is not None:
                 self.wrench_error.add(out.wrench - sensed_wrench)
         if out.sensor_torque is not None:
@@ -150,7 +155,7 @@ def build_report(stats: ReplayStats | BatchOutput, *, bag: Path, model_name: str
     accumulated outputs (or of one :class:`BatchOutput`)."""
     if isinstance(stats, BatchOutput):
         events = stats.events if events is None else events
-        one = ReplayStats()
+        one = ReplayStats(config.wrench_max_std)
         one.add(stats)
         stats = one
     n = stats.samples
@@ -176,6 +181,10 @@ def build_report(stats: ReplayStats | BatchOutput, *, bag: Path, model_name: str
                       "threshold_static": list(config.threshold_static),
                       "threshold_velocity": list(config.threshold_velocity),
                       "threshold_acceleration": list(config.threshold_acceleration),
+                      # calibrated model: thresholds z* sigma(x) from one false-alarm rate
+                      "thresholds": ("calibrated residual spread, false_alarms_per_hour "
+                                     f"{config.false_alarms_per_hour:g}, {config.contact_statistic}"
+                                     if stats.calibrated else "static (params)"),
                       "observer_gain": list(config.observer_gain)},
         "throughput": {"samples_per_s": n / compute_s if compute_s > 0 else None,
                        "samples_per_s_with_io": n / total_s if total_s > 0 else None,
@@ -184,7 +193,12 @@ def build_report(stats: ReplayStats | BatchOutput, *, bag: Path, model_name: str
     if stats.wrench.n:
         report["wrench"] = {"frame_id": T.TOOL_FRAME, "mode": config.wrench_mode,
                             "source": config.wrench_source, **stats.wrench.stats(),
-                            "std_mean": stats.wrench_std.mean.tolist()}
+                            "std_mean": stats.wrench_std.mean.tolist(),
+                            # share of the samples whose axis can be told (std < wrench_max_std)
+                            "observable_share": stats.observable.mean.tolist(),
+                            # calibrated model + wrench_gate: 0 outside detected contacts
+                            "published_while": ("contact" if config.wrench_gate and stats.calibrated
+                                                else "always")}
         if stats.wrench_error.n:  # sensorless estimate against the bag's F/T sensor
             report["wrench"]["rmse_vs_sensor"] = np.sqrt(stats.wrench_error.meansq).tolist()
     if stats.sensor.n:
@@ -258,7 +272,7 @@ def replay(bag: str | Path, model: str | Path | DynamicsModel | None, out_path: 
     effort_source = "motor_currents" if source == mc_topic else "joint_states"
     names = tuple(dyn.joint_names)
     jumps = _JumpRefusal(dyn)
-    stats, kept, frame_warnings = ReplayStats(), [], []
+    stats, kept, frame_warnings = ReplayStats(config.wrench_max_std), [], []
     first_event = len(core.detector.events)
     compute_s = 0.0
     keep = keep_output or plots is not None
@@ -309,7 +323,8 @@ def _concatenate(outs: list[BatchOutput], events: list[Any]) -> BatchOutput | No
 
     return BatchOutput(cat("stamps"), cat("predicted_current"), cat("external_torque"),
                        cat("residual"), cat("collision"), cat("measured_current"), cat("qdd"),
-                       cat("sensor_torque"), list(events), cat("wrench"), cat("wrench_std"))
+                       cat("sensor_torque"), list(events), cat("wrench"), cat("wrench_std"),
+                       cat("residual_sigma"))
 
 
 class _JumpRefusal:
@@ -415,6 +430,11 @@ def format_summary(report: dict[str, Any]) -> str:
                      f"peak {ev['peak_residual']:.1f} N m on joint {ev['peak_joint']}")
     if len(col["events"]) > 5:
         lines.append(f"  ... {len(col['events']) - 5} more in the report")
+    lines.append(f"collision thresholds: {col.get('thresholds', 'static (params)')}")
+    if "wrench" in report and "observable_share" in report["wrench"]:
+        w = report["wrench"]
+        lines.append(f"wrench (published while: {w['published_while']}): observable share "
+                     "fx fy fz mx my mz " + " ".join(f"{v:.2f}" for v in w["observable_share"]))
     thr = report["throughput"]
     lines.append(f"throughput: {thr['samples_per_s']:.0f} samples/s (estimator), "
                  f"{thr['samples_per_s_with_io']:.0f} samples/s with bag I/O")

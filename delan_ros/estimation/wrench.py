@@ -18,7 +18,12 @@ torque, tau_ext = J_tool0(q)^T F, with the model's own kinematics (no ROS).
   minus that of the 6-D solve is chi-square with 3 dof when the moment is zero (it is
   M^T Cov(M)^-1 M of the 6-D solve); below ``moment_test`` the sample gets the point-force
   solution (moments 0, less noise in the force). ``moment_test`` = 0: always 6-D.
-* Uncertainty: per-axis standard deviation sqrt(diag(P diag(sigma^2) P^T)), P the solve's map.
+* Uncertainty: per-axis standard deviation sqrt(diag(P diag(sigma^2) P^T)), P the solve's map;
+  sigma per sample from the calibrated residual spread when the model has one (core).
+* Observability: a direction of the weighted map whose std 1 / s_i exceeds ``max_std`` cannot be
+  told from these torques: it is left out (the estimate is projected onto the observable
+  subspace) and its variance counts as max_std^2 in the std, so an axis along it reports
+  std >= max_std (:func:`observable`: False) instead of hundreds of newtons with full confidence.
 * Bias: :meth:`WrenchEstimator.zero` subtracts the mean of the recent raw estimates from then on,
   as users zero an F/T sensor before a task.
 """
@@ -81,6 +86,7 @@ class WrenchConfig:
     singular_epsilon: float = 0.02  # no damping while s_min / s_max of J^T stays above it
     zero_samples: int = 50  # raw estimates averaged by zero()
     moment_test: float = 11.34  # chi-square(3) 99 %: moments below it are taken as 0; 0: off
+    max_std: float = 25.0  # a direction known worse than this [N, N m] is unobservable: left out
 
     def __post_init__(self) -> None:
         if self.mode not in WRENCH_MODES:
@@ -88,9 +94,10 @@ class WrenchConfig:
         if self.source not in WRENCH_SOURCES:
             raise ValueError(f"wrench_source must be one of {WRENCH_SOURCES}, got {self.source!r}")
         if (not self.damping >= 0 or not self.singular_epsilon > 0 or self.zero_samples < 1
-                or not 0 <= self.moment_test < np.inf):
+                or not 0 <= self.moment_test < np.inf or not self.max_std > 0):
             raise ValueError("wrench_damping >= 0, wrench_singular_epsilon > 0, "
-                             "wrench_zero_samples >= 1 and finite wrench_moment_test >= 0 required")
+                             "wrench_zero_samples >= 1, finite wrench_moment_test >= 0 and "
+                             "wrench_max_std > 0 required")
 
 
 def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig
@@ -108,10 +115,16 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     rho, eps = s / s_max, config.singular_epsilon * spread
     lam2 = np.where(rho < eps, (config.damping * s_max) ** 2 * (1.0 - (rho / eps) ** 2), 0.0)
     inv = s / (s * s + lam2)
+    # honest output: a direction whose std (1 / s_i of the weighted map) exceeds max_std is not
+    # observable from these torques: projected out (0) instead of published with full confidence
+    hidden = s * config.max_std < 1.0
+    inv = np.where(hidden, 0.0, inv)
     # x = V diag(inv) U^T W^(1/2) tau: P (N, k, 6)
     P = np.swapaxes(Vt, -1, -2) @ (inv[..., None] * np.swapaxes(U, -1, -2)) * w[:, None, :]
     x = (P @ tau[..., None])[..., 0]
-    std = np.sqrt(np.einsum("nij,nj,nij->ni", P, sigma ** 2, P))
+    std = np.sqrt(np.einsum("nij,nj,nij->ni", P, sigma ** 2, P)
+                  # the left-out directions: unknown beyond max_std
+                  + np.einsum("nki,nk->ni", Vt ** 2, np.where(hidden, config.max_std ** 2, 0.0)))
     chi2 = np.sum((((A @ x[..., None])[..., 0] - tau) * w) ** 2, axis=1)
     return x, std, chi2
 
@@ -139,6 +152,20 @@ def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wren
     return F, std
 
 
+def observable(std: np.ndarray, config: WrenchConfig) -> np.ndarray:
+    """Per axis: True where the std stays below ``max_std`` (the axis can be told)."""
+    return np.asarray(std) < config.max_std
+
+
+def status_text(contact: bool, axes_ok: np.ndarray) -> tuple[int, str]:
+    """(level 0 OK / 1 WARN, message) of the wrench output for /delan/wrench_status."""
+    names = ("fx", "fy", "fz", "mx", "my", "mz")
+    if not contact:
+        return 0, "no contact: wrench 0"
+    hidden = [n for n, ok in zip(names, axes_ok) if not ok]
+    return (1, "unobservable: " + " ".join(hidden)) if hidden else (0, "observable")
+
+
 class WrenchEstimator:
     """Stateful wrench estimate: ``update`` per sample / ``run`` per batch, ``zero`` the bias."""
 
@@ -155,18 +182,22 @@ class WrenchEstimator:
         self._recent: deque[np.ndarray] = deque(maxlen=self.config.zero_samples)
         self.last_std = np.full(6, np.nan)
 
-    def run(self, q: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Bias-corrected wrenches (N, 6) and per-axis std (N, 6) for rows q, tau (N, 6)."""
+    def run(self, q: np.ndarray, tau: np.ndarray, sigma: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray]:
+        """Bias-corrected wrenches (N, 6) and per-axis std (N, 6) for rows q, tau (N, 6); sigma
+        (N, 6): per-sample joint torque std (the calibrated residual spread), else the model's."""
         q, tau = np.atleast_2d(q), np.atleast_2d(tau)
-        raw, std = solve_wrench(self.jacobian(q), tau, self.sigma, self.config)
+        sig = self.sigma if sigma is None else np.atleast_2d(sigma)
+        raw, std = solve_wrench(self.jacobian(q), tau, sig, self.config)
         self._recent.extend(raw[-self._recent.maxlen:])
         if len(std):
             self.last_std = std[-1].copy()
         return raw - self.bias, std
 
-    def update(self, q: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def update(self, q: np.ndarray, tau: np.ndarray, sigma: np.ndarray | None = None
+               ) -> tuple[np.ndarray, np.ndarray]:
         """One sample: wrench (6,) and std (6,)."""
-        F, std = self.run(q[None], tau[None])
+        F, std = self.run(q[None], tau[None], None if sigma is None else sigma[None])
         return F[0], std[0]
 
     def zero(self) -> np.ndarray:

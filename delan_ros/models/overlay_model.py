@@ -92,5 +92,7 @@ def load_overlay_model(path: str | Path, robot: str | None = None) -> OverlayMod
     overlay = read_overlay(path, robot)
     if overlay.robot is None and robot is None:
         raise ValueError(f"{path}: overlay names no robot; give the robot")
-    return OverlayModel(load_robot(str(robot if robot is not None else overlay.robot)), overlay.effects,
-                        name=str(path))
+    model = OverlayModel(load_robot(str(robot if robot is not None else overlay.robot)), overlay.effects,
+                         name=str(path))
+    model.meta = {"residual_spread": overlay.residual_spread}  # delan calibrate
+    return model

@@ -30,6 +30,7 @@ class Overlay:
 
     robot: str | None
     effects: dict[str, dict[str, Any]]
+    residual_spread: dict[str, Any] | None = None  # `delan calibrate`'s section (estimation/calibrate.py)
 
 
 def read_overlay(path: str | Path, robot: str | None = None) -> Overlay:
@@ -58,7 +59,9 @@ def read_overlay(path: str | Path, robot: str | None = None) -> Overlay:
         effects = validate_effects(raw.get("effects") or {})
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
-    return Overlay(None if name is None else str(name), effects)
+    spread = raw.get("residual_spread")
+    return Overlay(None if name is None else str(name), effects,
+                   spread if isinstance(spread, dict) else None)
 
 
 def load_overlay(path: str | Path, robot: str | None = None) -> dict[str, dict[str, Any]]:

@@ -7,7 +7,6 @@ The data with memory friction comes from an independent integration of the Dahl 
 from __future__ import annotations
 
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np

@@ -38,9 +38,9 @@ from delan_ros.models.motor import play_operator, presliding_state
 from delan_ros.models.networks import inverse_softplus, positive
 
 X0_START = 2e-3  # initial Dahl length x0 [rad] (4x the fixed presliding length of the motor model)
-STATE_KEY = "friction_memory_z"
+STATE_KEY = "friction_memory_z"  # the state's key in the ``nominal`` / ``states`` dicts
 X0_GRID = (5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2)  # least-squares start: candidate x0 [rad]
-REFRESH = 0.02  # training: redo the exact causal pass once log x0 moved by this much  # the state's key in the ``nominal`` / ``states`` dicts
+REFRESH = 0.02  # training: redo the exact causal pass once log x0 moved by this much
 
 
 def path_increments(q: np.ndarray, play: float, trajectory: np.ndarray | None = None) -> np.ndarray:
