@@ -209,9 +209,14 @@ def _run_train(args: argparse.Namespace) -> int:
     config = TrainConfig(model=args.model, seed=args.seed, data_fraction=args.data_fraction,
                          threads=args.threads, progress=not args.no_progress, **given)
     robot = bags_robot(args.bags, args.robot)
-    _, text = train_from_files(args.bags, robot, args.out, config, resample_hz=args.resample_hz,
-                               topics=bag_topics(args), frames=bag_frames(args))
+    from delan_ros.estimation.calibrate import calibrate_after_training
+
+    topics = bag_topics(args)
+    result, text = train_from_files(args.bags, robot, args.out, config, resample_hz=args.resample_hz,
+                                    topics=topics, frames=bag_frames(args))
     print(text)
+    print(calibrate_after_training(args.out, args.bags, robot, topics,
+                                   result.data_summary["external_forces"]))
     return 0
 
 

@@ -121,3 +121,19 @@ def _read(path: str | Path, robot: str, topics: dict[str, str] | None = None) ->
     from delan_ros.data.bags import read_bag
 
     return read_bag(path, robot=robot, topics=topics, extras=False, kinematics=False)
+
+
+def calibrate_after_training(out: Path, bags: Sequence[str | Path], robot: str,
+                             topics: dict[str, str] | None, external_forces: bool) -> str:
+    """`delan train`'s last step: :func:`calibrate` on the training data (contact-free by
+    assumption; not when it has F/T forces in it); the line the command prints, a failure included."""
+    if external_forces:
+        return (f"residual spread not calibrated: the training data has external forces (the "
+                f"F/T topic); run `delan calibrate {out} BAGS` on contact-free recordings")
+    try:
+        _, spread = calibrate(out, bags, robot=robot, topics=topics)
+    except (ValueError, RuntimeError, FloatingPointError) as error:
+        return f"WARNING: residual spread not calibrated ({error}); run `delan calibrate {out} BAGS`"
+    level = spread.z_threshold(0.1, "joint", "moving")
+    return (f"residual spread calibrated on the training data (collision thresholds from "
+            f"false_alarms_per_hour; moving z {level:.1f} at 0.1/h)")

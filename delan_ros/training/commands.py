@@ -51,27 +51,9 @@ def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainC
             f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
             + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}"
             + "".join(f"\nWARNING: {w}" for w in m.get("warnings", [])))
-    if ds.has_wrench and np.any(np.abs(ds.wrench[ds.wrench_valid]) > 1.0):
-        text += (f"\nresidual spread not calibrated: the training data has external forces (the "
-                 f"F/T topic); run `delan calibrate {out} BAGS` on contact-free recordings")
-    else:
-        text += "\n" + _calibrate_after_training(out, bags, robot_model.name, topics)
+    result.data_summary["external_forces"] = bool(
+        ds.has_wrench and np.any(np.abs(ds.wrench[ds.wrench_valid]) > 1.0))
     return result, text
-
-
-def _calibrate_after_training(out: Path, bags: Sequence[Path], robot: str,
-                              topics: dict[str, str] | None) -> str:
-    """`delan calibrate` on the training data (contact-free by assumption): the residual spread
-    the estimator's thresholds come from (estimation/calibrate.py); a failure is one line."""
-    from delan_ros.estimation.calibrate import calibrate
-
-    try:
-        _, spread = calibrate(out, bags, robot=robot, topics=topics)
-    except (ValueError, RuntimeError, FloatingPointError) as error:
-        return f"WARNING: residual spread not calibrated ({error}); run `delan calibrate {out} BAGS`"
-    level = spread.z_threshold(0.1, "joint", "moving")
-    return (f"residual spread calibrated on the training data (collision thresholds from "
-            f"false_alarms_per_hour; moving z {level:.1f} at 0.1/h)")
 
 
 def stop_text(stop: dict[str, Any]) -> str:

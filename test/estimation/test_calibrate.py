@@ -9,7 +9,7 @@ import shutil
 import numpy as np
 
 from delan_ros.cli import main
-from delan_ros.diagnose.overlay import write_overlay
+from delan_ros.sim.overlay import write_overlay
 from delan_ros.estimation.contact_test import spread_of
 from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, make_model
 from delan_ros.estimation.uncertainty import FEATURES, REGIMES

@@ -130,6 +130,8 @@ def test_train_and_evaluate_verbs(tmp_path: Path) -> None:
     rc = main(["train", *map(str, bags[:3]), "--model", "delan-motor", "--robot", "ur10e", "--out", str(out),
                "--epochs", "2", "--prior-steps", "50", "--no-progress", "--threads", "1"])
     assert rc == 0 and out.is_file()
+    # its last step calibrates the contact-free residual spread on the training bags
+    assert load_model(out).meta.get("residual_spread"), "delan train did not calibrate the model"
     report = tmp_path / "r.json"
     rc = main(["evaluate", str(out), str(bags[3]), "--report", str(report), "--plots", str(tmp_path / "plots")])
     assert rc == 0
