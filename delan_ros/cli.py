@@ -355,6 +355,9 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                       help="the paper's sizes (200 trajectories x 8 s; a cluster job)")
     size.add_argument("--medium", dest="sizes", action="store_const", const="medium",
                       help="3x the quick data, bigger nets (hours for all nine on 2 cores; use with --only)")
+    size.add_argument("--headline", dest="sizes", action="store_const", const="headline",
+                      help="the cells that carry the paper's claims (Tables 2, 4, Figs 7, 8) at the paper's "
+                      "sizes: about 3 h on 2 cores, resumable (docs/reproduce.md)")
     size.add_argument("--ci", dest="sizes", action="store_const", const="ci", help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, required=True, help="output folder (results.json, results.md, PNGs)")
     p.add_argument("--only", default=None, help="comma-separated experiments, e.g. fig7,table5 (default all)")

@@ -6,6 +6,9 @@ import json
 from pathlib import Path
 from typing import Any
 
+from delan_ros.reproduce.claims import claims
+from delan_ros.reproduce.claims import markdown as claims_markdown
+
 RESULT_KEYS = ("table2", "fig5", "fig6", "fig7", "fig8", "table4", "fig9", "table5", "inference")
 
 
@@ -25,7 +28,8 @@ def markdown_table(rows: list[dict[str, Any]]) -> str:
     """A markdown table of summary rows (every key as a column, ``paper`` and ``ours`` last)."""
     if not rows:
         return "(no rows)\n"
-    keys = [k for k in rows[0] if k not in ("paper", "ours")] + ["paper", "ours"]
+    seen = dict.fromkeys(k for r in rows for k in r)  # every row's keys, in order of appearance
+    keys = [k for k in seen if k not in ("paper", "ours")] + ["paper", "ours"]
     lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     lines += ["| " + " | ".join(_cell(r.get(k)) for k in keys) + " |" for r in rows]
     return "\n".join(lines) + "\n"
@@ -38,6 +42,7 @@ def public(summary: dict[str, Any]) -> dict[str, Any]:
 
 def write_json(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[str, Any]) -> None:
     doc = {k: public(summaries[k]) for k in RESULT_KEYS if k in summaries}
+    doc["claims"] = claims(summaries)
     doc["meta"] = meta
     path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
 
@@ -53,13 +58,16 @@ def write_markdown(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[
            "`variant`: `paper` = the model as the paper describes it (no nominal prior, networks from scratch, "
            "the paper's losses), `ours` = as delan_ros ships it (residual nominal prior, least-squares start, "
            "presliding, rotor term). `paper` column: the paper's number, or the claim of its text where it "
-           "prints no number (— : none). `ours`: this run (mean over seeds). R² is the mean over the six joints.", ""]
+           "prints no number (— : none). `ours`: this run (mean over seeds). R² is the mean over the six joints. "
+           "`trained`: whether the model learned at these sizes (docs/reproduce.md); a model that did not is "
+           "\"not trained: too small\", with no number and no part in the claims.", ""]
     goals = [g | {"experiment": k} for k in RESULT_KEYS if k in summaries for g in summaries[k].get("goals", [])]
     if goals:
         out += ["## Goals of issue 15", "", "| experiment | goal | met | detail |", "|---|---|---|---|"]
         out += [f"| {g['experiment']} | {g['goal']} | {'n/a' if g['met'] is None else ('yes' if g['met'] else 'NO')} "
                 f"| {g['detail']} |" for g in goals]
         out.append("")
+    out += claims_markdown(claims(summaries), meta["sizes"]["name"])
     for key in RESULT_KEYS:
         if key not in summaries:
             continue

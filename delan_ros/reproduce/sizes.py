@@ -1,8 +1,8 @@
-"""How big each experiment is: ``full`` (the paper's sizes), ``quick`` (about 10 min on 2 cores), ``medium``, ``ci``."""
+"""How big each experiment is: ``full`` / ``headline`` (the paper's sizes), ``quick``, ``medium``, ``ci``."""
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 
@@ -21,6 +21,9 @@ class Sizes:
         lambdas, magnitudes_n, factors, fractions: the grids of Figs 5, 6, 8 and 9.
         real_resample_hz, real_max_files: the real UR10e split (None: every file, native rate).
         tracking_s: closed-loop seconds (Table 5); inference_seconds: timing per measurement.
+        models: per experiment key, the models it runs (a key not listed: every model of the experiment).
+        scenarios: the Table 3 scenarios of Fig 7 (None: all seven).
+        experiments: the experiment keys a run of these sizes makes when ``--only`` is not given (None: all).
     """
 
     name: str
@@ -45,18 +48,32 @@ class Sizes:
     real_max_files: int | None = None
     tracking_s: float = 8.0
     inference_seconds: float = 0.5
+    models: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    scenarios: tuple[str, ...] | None = None
+    experiments: tuple[str, ...] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+
+    def runs(self, key: str, model: str) -> bool:
+        """Whether experiment ``key`` runs ``model`` at these sizes."""
+        return key not in self.models or model in self.models[key]
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
 
+HEADLINE_MINUTES = 2.0  # wall-clock cap per headline cell, so that its 94 cells fit 3 h on 2 cores
 FULL = Sizes("full", trajectories=200, test_trajectories=40, duration=8.0, seeds=3)
-QUICK = Sizes("quick", trajectories=10, test_trajectories=4, duration=4.0, ur10e_hz=50.0,
-              epochs=20, batch_size=64, patience=6, max_minutes=0.5, hidden=32, fig9_repeats=2,
-              lambdas=(1e-3, 1e-1, 1.0, 10.0, 1e3), magnitudes_n=(0.0, 10.0, 50.0),
-              fractions=(0.1, 0.3, 1.0), real_resample_hz=50.0, real_max_files=6, tracking_s=4.0,
-              inference_seconds=0.2)
+# fewer grid points, not too little data: 40 x 6 s per training set (10k samples), so that the models
+# trained from scratch (the paper variant) can learn; about 20 CPU-min, 20 min on 2 cores (docs/reproduce.md)
+QUICK_UR5 = ("ffnn", "delan", "delan-kf", "delan-mkf")
+QUICK = Sizes("quick", trajectories=40, test_trajectories=4, duration=6.0, ur10e_hz=50.0,
+              epochs=30, batch_size=128, patience=8, max_minutes=6.0, hidden=64, fig9_repeats=1,
+              lambdas=(0.1, 1.0, 10.0), magnitudes_n=(0.0, 10.0, 50.0), fractions=(0.3, 1.0),
+              real_resample_hz=50.0, real_max_files=6, tracking_s=4.0, inference_seconds=0.2,
+              scenarios=("random_disturbance", "vibration", "push_pull"),
+              models={"fig6": ("delan", "delan-kf"), "fig7": QUICK_UR5, "fig8": QUICK_UR5,
+                      "table4": ("ffnn", "delan-ffnn", "delan-mjf", "delan-mkf"), "fig9": ("ffnn", "delan-mkf"),
+                      "table5": ("delan", "delan-kf")})
 # the largest this 2-core VM allows for a few experiments in about an hour (docs/reproduce.md)
 MEDIUM = Sizes("medium", trajectories=30, test_trajectories=8, duration=6.0, ur10e_hz=50.0, epochs=40,
                batch_size=128, patience=8, max_minutes=2.0, hidden=64, fig9_repeats=3,
@@ -65,5 +82,12 @@ MEDIUM = Sizes("medium", trajectories=30, test_trajectories=8, duration=6.0, ur1
 CI = Sizes("ci", trajectories=6, test_trajectories=2, duration=3.0, ur10e_hz=50.0, epochs=8,
            batch_size=64, patience=3, max_minutes=0.2, hidden=16, fig9_repeats=1, lambdas=(1e-2, 1.0),
            magnitudes_n=(0.0, 20.0), factors=(1.0, 20.0), fractions=(0.3, 1.0),
-           real_resample_hz=25.0, real_max_files=3, tracking_s=1.0, inference_seconds=0.05)
-SIZES = {s.name: s for s in (QUICK, MEDIUM, FULL, CI)}
+           real_resample_hz=25.0, real_max_files=3, tracking_s=1.0, inference_seconds=0.05,
+           models={"fig8": ("ffnn", "delan", "delan-kf", "delan-mkf")})
+# the cells that carry the paper's claims (Table 2, Fig 7's seven scenarios for six models, Fig 8 at 1x
+# and 20x, Table 4) at the paper's data sizes and training budget; about 3 h on 2 cores (docs/reproduce.md)
+HEADLINE_MODELS = ("ffnn", "delan", "delan-kf", "delan-jf", "delan-mkf", "delan-mjf")
+HEADLINE = replace(FULL, name="headline", seeds=1, factors=(1.0, 20.0), max_minutes=HEADLINE_MINUTES,
+                   models={"fig7": HEADLINE_MODELS, "fig8": HEADLINE_MODELS},
+                   experiments=("table2", "fig7", "fig8", "table4"))
+SIZES = {s.name: s for s in (QUICK, MEDIUM, FULL, HEADLINE, CI)}

@@ -13,10 +13,12 @@ import pytest
 
 from delan_ros.models.zoo import Normalisation, ZooModel
 from delan_ros.reproduce.cache import ResultCache
+from delan_ros.reproduce.claims import claims
+from delan_ros.reproduce.learned import NOT_TRAINED, floor, reference_cell, reference_r2
 from delan_ros.reproduce.experiments.control import PAPER as TABLE5_PAPER
 from delan_ros.reproduce.report import RESULT_KEYS
-from delan_ros.reproduce.run import EXPERIMENTS, reproduce, select
-from delan_ros.reproduce.sizes import CI
+from delan_ros.reproduce.run import EXPERIMENTS, grid_cells, reproduce, select
+from delan_ros.reproduce.sizes import CI, FULL, HEADLINE, QUICK
 from delan_ros.robot import load_robot
 from delan_ros.training.variants import variant_config
 
@@ -79,6 +81,48 @@ def test_every_experiment_has_cells_and_paper_beside_ours() -> None:
     assert TABLE5_PAPER["delan"][5] == 1.576 and TABLE5_PAPER["delan-kf"][5] == 0.664
 
 
+HEADLINE_MODELS = {"ffnn", "delan", "delan-kf", "delan-jf", "delan-mkf", "delan-mjf"}
+
+
+def test_headline_preset_is_the_claim_cells_at_the_paper_sizes() -> None:
+    from delan_ros.cli import build_parser
+    from delan_ros.reproduce.cache import ResultCache
+    from delan_ros.reproduce.data import shared_root
+    from delan_ros.reproduce.experiments.forces import SCENARIOS
+
+    assert build_parser().parse_args(["reproduce", "--headline", "--out", "x"]).sizes == "headline"
+    keys = select(None, HEADLINE)
+    assert keys == ["table2", "fig7", "fig8", "table4"] and select(None, QUICK) == list(RESULT_KEYS)
+    unique = {ResultCache("/nonexistent").key(c): c for c in grid_cells(keys, HEADLINE)}
+    cells = list(unique.values())
+    sim = [c for c in cells if c["train_data"]["source"] == "sim"]
+    real = [c for c in cells if c["train_data"]["source"] == "real"]
+    ur5 = {(c["train_data"]["scenario"], c["model"], c["variant"]) for c in sim if c["train_data"]["robot"] == "ur5"}
+    ten = {(c["model"], c["variant"]) for c in sim if c["train_data"]["scenario"] == "transport"}
+    ideal = {(c["model"], c["variant"]) for c in sim if c["train_data"]["robot"] == "ur10e"
+             and c["train_data"]["scenario"] == "none"}
+    both = lambda models: {(m, "paper" if m == "ffnn" else v) for m in models for v in ("ours", "paper")}  # noqa: E731
+    assert ur5 == {(sc, m, v) for sc in SCENARIOS for m, v in both(HEADLINE_MODELS)}  # Fig 7 (and Fig 8's 1x)
+    assert ten == both(("ffnn", "lnn", "smm-c", "delan-ffnn", "delan-mjf", "delan-mkf"))  # Table 4
+    assert ideal == both(("ffnn", "delan-motor"))
+    real_expected = both(("ffnn", "delan-motor")) if shared_root() is not None else set()
+    assert {(c["model"], c["variant"]) for c in real} == real_expected
+    assert len(cells) == 7 * 11 + 11 + 3 + len(real_expected)  # 94 with ../shared
+    for c in cells:  # the paper's data sizes and training budget
+        assert c["kind"] == "train_eval" and c["hidden"] == 64, c
+        assert {k: c["train"][k] for k in ("epochs", "batch_size", "patience")} == {"epochs": 150, "batch_size": 256,
+                                                                                    "patience": 15}
+        d = c["train_data"]
+        if d["source"] == "sim":
+            assert (d["trajectories"], d["duration"]) == (FULL.trajectories, FULL.duration) == (200, 8.0)
+            assert d["rate_hz"] == (500.0 if d["robot"] == "ur10e" and d["scenario"] == "none" else 50.0)
+            assert all(t["trajectories"] == 40 for t in c["tests"].values())
+        else:
+            assert (d["max_files"], d["resample_hz"]) == (None, None)  # every file of the split, native rate
+    base = [c for c in sim if c["train_data"].get("scenario") == "random_disturbance"]
+    assert base and all(set(c["tests"]) == {"test", "x20"} for c in base)  # Fig 8 at 1x and 20x
+
+
 def test_cli_refuses_an_unknown_experiment_before_starting_ray(tmp_path: Path, capsys) -> None:
     from delan_ros.cli import main
 
@@ -105,16 +149,34 @@ def test_reproduce_on_ray_cache_report_and_training(tmp_path: Path, local_ray) -
     print("grid:", grid)
     assert grid["failed"] == 0 and grid["cached"] == 0 and grid["computed"] == grid["cells"] > 30
     doc = json.loads((out / "results.json").read_text())
-    assert set(doc) == set(ONLY.split(",")) | {"meta"}
+    assert set(doc) == set(ONLY.split(",")) | {"meta", "claims"}
+    cache = ResultCache(out / "cache")
     for key in ONLY.split(","):
         rows = doc[key]["rows"]
-        assert rows and all(isinstance(r["ours"], float) for r in rows), key  # every cell delivered
+        assert rows and all(isinstance(r["ours"], float) or r.get("trained") == NOT_TRAINED for r in rows), key
+        for r in rows:  # a model is "not trained" exactly when its reference cell is below the floor
+            ref = reference_cell(key, r, CI)
+            if ref is not None:
+                r2 = reference_r2(cache.get(ref))
+                assert (r["trained"] == NOT_TRAINED) == (r2 < floor(r["model"])), (key, r)
+                assert (r["ours"] is None) == (r["trained"] == NOT_TRAINED), (key, r)
+    assert {r["model"] for r in doc["fig8"]["rows"]} == set(CI.models["fig8"])
     inference = {(r["model"], r["variant"]): r for r in doc["inference"]["rows"]}
     assert inference[("delan-mkf", "ours")]["paper"] == 1.20693 and inference[("delan-mkf", "ours")]["ours"] > 0
     for name in ("fig5_lambda.png", "fig8_generalisation.png"):
         assert (out / name).stat().st_size > 10_000, name
     md = (out / "results.md").read_text()
     assert "## fig8" in md and "| factor | model | variant |" in md and "> 0.8" in md
+    # the claims table: the two Fig 8 claims, each variant judged from the rows above
+    fig8 = [c for c in doc["claims"] if c["experiment"] == "fig8"]
+    assert len(fig8) == 2 and {c["experiment"] for c in doc["claims"]} == {"fig8"}
+    assert doc["claims"] == claims({k: doc[k] for k in ONLY.split(",")})
+    kf20 = {r["variant"]: r["ours"] for r in doc["fig8"]["rows"] if r["model"] == "delan-kf" and r["factor"] == 20}
+    for c in fig8[:1]:
+        for variant, name in (("ours", "ours"), ("paper", "paper_style")):
+            expect = None if kf20[variant] is None else kf20[variant] > 0.8
+            assert c[name]["holds"] is expect, (c, kf20)
+    assert "## Claims of the paper at the ci sizes" in md and "| fig8 | Fig 8: DeLaN-KF > 0.8" in md
     # trained beats untrained: every model trained from scratch (the paper variant) ends far above its
     # initialisation, and most models of ours above the nominal-prior start (the motor models at these
     # tiny sizes may not: see docs/reproduce.md)
@@ -136,3 +198,25 @@ def test_reproduce_on_ray_cache_report_and_training(tmp_path: Path, local_ray) -
     assert again["grid"]["computed"] == 0 and again["grid"]["cached"] == grid["cells"]
     wider = reproduce(out, sizes=replace(CI, lambdas=(*CI.lambdas, 100.0)), only="fig5", progress=False)
     assert wider["grid"]["computed"] == 2 and wider["grid"]["cached"] == len(CI.lambdas) * 2
+
+
+def test_claims_hold_break_or_are_not_measured() -> None:
+    def fig8(kf: float | None, delan: float | None) -> dict:
+        rows = [{"factor": f, "model": m, "variant": v, "ours": x} for f in (1.0, 20.0) for v in ("ours", "paper")
+                for m, x in (("delan-kf", kf), ("delan", delan))]
+        return {"fig8": {"rows": rows}}
+
+    def verdicts(summaries: dict) -> dict:
+        return {c["claim"]: c["ours"]["holds"] for c in claims(summaries)}
+
+    assert verdicts(fig8(0.9, 0.2)) == {"Fig 8: DeLaN-KF > 0.8 at 20x force (trained at 1x)": True,
+                                        "Fig 8: DeLaN < 0.5 at 20x force, below DeLaN-KF": True}
+    assert set(verdicts(fig8(0.7, 0.6)).values()) == {False}
+    assert set(verdicts(fig8(None, None)).values()) == {None}  # not trained: not measured, never "no"
+    order = ("delan-mkf", "delan-mjf", "delan-ffnn", "ffnn", "smm-c", "lnn")
+    t4 = lambda vals: {"table4": {"rows": [{"model": m, "variant": "ours", "ours": x}  # noqa: E731
+                                           for m, x in zip(order, vals)]}}
+    assert verdicts(t4([0.98, 0.97, 0.9, 0.8, 0.7, 0.6])) == {next(iter(verdicts(t4([0.9] * 6)))): True}
+    bad = claims(t4([0.98, 0.99, 0.9, 0.8, 0.7, 0.6]))[0]["ours"]
+    assert bad["holds"] is False and "delan-mkf 0.980 vs delan-mjf 0.990" in bad["why"]
+    assert claims(t4([0.98, None, 0.9, None, None, None]))[0]["ours"]["holds"] is True  # the measured two in order

@@ -98,8 +98,13 @@ def fig6_summary(results: Results, sizes: Sizes) -> dict[str, Any]:
 
 
 # Fig 7 ----------------------------------------------------------------------------------------------
+def scenarios(sizes: Sizes) -> tuple[str, ...]:
+    """The Table 3 scenarios these sizes run (all seven unless ``sizes.scenarios`` picks fewer)."""
+    return tuple(s for s in SCENARIOS if sizes.scenarios is None or s in sizes.scenarios)
+
+
 def fig7_cells(sizes: Sizes) -> list[dict[str, Any]]:
-    return [force_cell(m, v, s, sc, 1.0, sizes) for sc in SCENARIOS for m in TEN for v in VARIANTS
+    return [force_cell(m, v, s, sc, 1.0, sizes) for sc in scenarios(sizes) for m in TEN for v in VARIANTS
             for s in range(sizes.seeds)]
 
 
@@ -114,7 +119,7 @@ def _fig7_paper(model: str, scenario: str) -> str | None:
 def fig7_summary(results: Results, sizes: Sizes) -> dict[str, Any]:
     rows = [{"scenario": sc, "model": m, "variant": v, "paper": _fig7_paper(m, sc),
              "ours": _r2(results, sizes, m, v, sc, 1.0)}
-            for sc in SCENARIOS for m in TEN for v in VARIANTS]
+            for sc in scenarios(sizes) for m in TEN for v in VARIANTS]
     goals, notes = [], []
     for m in ("delan-mkf", "delan-mjf"):
         vals = [r["ours"] for r in rows if r["model"] == m and r["variant"] == "ours"]
