@@ -365,6 +365,8 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (default 2)")
     p.add_argument("--cache", type=Path, default=None, help="result cache folder (default OUT/cache)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--report-only", action="store_true",
+                   help="write the report from the cached cells only (missing cells reported as missing)")
     p.set_defaults(handler=_run_reproduce, sizes="quick")
 
 
@@ -373,14 +375,16 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
     try:
         done = reproduce(args.out, sizes=args.sizes, only=args.only, address=args.address,
-                         workers=args.workers, cache_dir=args.cache, progress=not args.no_progress)
+                         workers=args.workers, cache_dir=args.cache, progress=not args.no_progress,
+                         compute=not args.report_only)
     except RuntimeError as error:  # no Ray, a cluster that cannot be reached
         raise CommandError(str(error)) from error
     grid = done["grid"]
     print(f"{grid['cells']} cells ({grid['cached']} cached, {grid['computed']} computed, "
-          f"{grid['failed']} failed) in {done['wall_s']:.0f} s; wrote {args.out / 'results.json'}, "
+          f"{grid['failed']} failed{', ' + str(grid['missing']) + ' missing' if grid['missing'] else ''}) "
+          f"in {done['wall_s']:.0f} s; wrote {args.out / 'results.json'}, "
           f"{args.out / 'results.md'} and {len(done['figures'])} figures")
-    return 1 if grid["failed"] else 0
+    return 1 if grid["failed"] or grid["missing"] else 0
 
 
 VERBS: list[Callable[[argparse._SubParsersAction], None]] = [

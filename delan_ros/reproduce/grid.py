@@ -33,6 +33,7 @@ class GridStats:
     cached: int = 0
     computed: int = 0
     failed: int = 0
+    missing: int = 0  # not in the cache and not computed (``compute=False``)
     wall_s: float = 0.0
     cell_seconds: list[float] = field(default_factory=list)
     cell_cpu_seconds: list[float] = field(default_factory=list)
@@ -41,7 +42,7 @@ class GridStats:
     def to_dict(self) -> dict[str, Any]:
         busy, cpu = sum(self.cell_seconds), sum(self.cell_cpu_seconds)
         return {"cells": self.cells, "cached": self.cached, "computed": self.computed,
-                "failed": self.failed, "wall_s": round(self.wall_s, 1), "workers": self.workers,
+                "failed": self.failed, "missing": self.missing, "wall_s": round(self.wall_s, 1), "workers": self.workers,
                 "cell_seconds_total": round(busy, 1),
                 "cell_seconds_mean": round(busy / len(self.cell_seconds), 2) if self.cell_seconds else None,
                 "cell_cpu_seconds_total": round(cpu, 1),
@@ -83,15 +84,22 @@ def start_ray(address: str | None = None, workers: int = 2) -> bool:
             "working_dir": root, "excludes": SHIP_EXCLUDES,
             "env_vars": {k: v for k, v in env.items() if k != "PYTHONPATH"}})
     else:
+        # Ray starts its workers at nice 15 (its worker_niceness); on a shared machine that starves the
+        # cells (measured: 7 % of a core each at load 15). Here they keep the caller's niceness
+        # (`nice -n 5 delan reproduce ...`); RAY_worker_niceness set by the caller wins.
+        os.environ.setdefault("RAY_worker_niceness", "0")
         ray.init(address="local", num_cpus=workers, include_dashboard=False, log_to_driver=False,
                  object_store_memory=150 * 1024 ** 2, runtime_env={"env_vars": env})
     return True
 
 
 def run_grid(cells: Sequence[dict[str, Any]], cache: ResultCache, *, address: str | None = None,
-             workers: int = 2, progress: bool = True, shutdown: bool = True
+             workers: int = 2, progress: bool = True, shutdown: bool = True, compute: bool = True
              ) -> tuple[dict[str, dict[str, Any]], GridStats]:
-    """Results of ``cells`` by cache key (failed cells: ``{"error": ...}``) and the run's statistics."""
+    """Results of ``cells`` by cache key (failed cells: ``{"error": ...}``) and the run's statistics.
+
+    ``compute=False``: only what the cache holds (the others stay missing; no Ray is started).
+    """
     t0 = time.perf_counter()
     unique: dict[str, dict[str, Any]] = {}
     for cell in cells:
@@ -105,7 +113,9 @@ def run_grid(cells: Sequence[dict[str, Any]], cache: ResultCache, *, address: st
         else:
             results[key] = hit
     stats = GridStats(cells=len(unique), cached=len(results))
-    if missing:
+    if missing and not compute:
+        stats.missing = len(missing)
+    elif missing:
         started = start_ray(address, workers)  # says how to install Ray when it is missing
         import ray
 

@@ -18,7 +18,7 @@ from typing import Any, Callable
 from delan_ros.reproduce.sizes import Sizes
 
 Results = Callable[[dict[str, Any]], "dict[str, Any] | None"]
-Judgement = tuple[dict[str, str], Results]
+Judgement = tuple[dict[str, str], set[str], Results]
 
 FLOOR, FFNN_FLOOR = 0.8, 0.5
 UR5_KEYS = ("fig5", "fig6", "fig7", "fig8", "table5")
@@ -74,15 +74,20 @@ def _ident(key: str, item: dict[str, Any], sizes: Sizes) -> str | None:
 def judge(key: str, cells: list[dict[str, Any]], sizes: Sizes, results: Results) -> Judgement:
     """Which cells of experiment ``key`` belong to a model that did not learn, and the hidden lookup.
 
-    Returns ``(failed, lookup)``: ``failed`` maps a reference to "model (variant) R2", ``lookup`` is
-    ``results`` with every cell of a failed model answered None (so no note or figure shows it).
+    Returns ``(failed, judged, lookup)``: ``failed`` maps a reference to "model (variant) R2",
+    ``judged`` holds the references that were computed, ``lookup`` is ``results`` with every cell of a
+    failed model answered None (so no note or figure shows it).
     """
     failed: dict[str, str] = {}
+    judged: set[str] = set()
     for cell in cells:
         ident = _ident(key, cell, sizes)
-        if ident is None or ident in failed:
+        if ident is None or ident in judged:
             continue
         r2 = reference_r2(results(json.loads(ident)))
+        if r2 is None:
+            continue
+        judged.add(ident)
         if r2 is not None and r2 < floor(cell["model"]):
             env = f" {'real' if cell['train_data'].get('source') == 'real' else 'ideal'}" if key == "table2" else ""
             failed[ident] = f"{cell['model']} ({cell['variant']}){env} {r2:.3f}"
@@ -90,19 +95,19 @@ def judge(key: str, cells: list[dict[str, Any]], sizes: Sizes, results: Results)
     def hidden(cell: dict[str, Any]) -> dict[str, Any] | None:
         return None if _ident(key, cell, sizes) in failed else results(cell)
 
-    return failed, hidden
+    return failed, judged, hidden
 
 
-def mark(key: str, summary: dict[str, Any], sizes: Sizes, failed: dict[str, str]) -> None:
-    """The ``trained`` column: "yes" or :data:`NOT_TRAINED` (rows without a model: left as they are)."""
+def mark(key: str, summary: dict[str, Any], sizes: Sizes, failed: dict[str, str], judged: set[str]) -> None:
+    """The ``trained`` column: "yes", :data:`NOT_TRAINED` or "n/a" (reference not computed)."""
     for row in summary["rows"]:
         ident = _ident(key, row, sizes)
         if ident is not None:
-            row["trained"] = NOT_TRAINED if ident in failed else "yes"
-def learned_goal(key: str, failed: dict[str, str]) -> dict[str, Any]:
+            row["trained"] = NOT_TRAINED if ident in failed else ("yes" if ident in judged else "n/a")
+def learned_goal(key: str, failed: dict[str, str], judged: set[str]) -> dict[str, Any]:
     """The run's check that every model it reports has learned."""
     where = {"table2": "its own cell", **{k: f"Fig 7 {REFERENCE_SCENARIO}" for k in UR5_KEYS},
              **{k: "Table 4" for k in TRANSPORT_KEYS}}.get(key, "")
-    return {"goal": f"every model reported has learned (R2 >= {FLOOR} on {where}, ffnn >= {FFNN_FLOOR})",
-            "met": not failed,
-            "detail": ("all did" if not failed else NOT_TRAINED + " (kept out of the claims): " + ", ".join(failed.values()))}
+    return {"goal": f"every model has learned at these sizes (R2 >= {FLOOR} on {where}, ffnn >= {FFNN_FLOOR})",
+            "met": (not failed) if judged else None,
+            "detail": ("not measured" if not judged else f"all {len(judged)} did" if not failed else NOT_TRAINED + " (kept out of the claims): " + ", ".join(failed.values()))}

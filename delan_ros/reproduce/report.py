@@ -53,7 +53,9 @@ def write_markdown(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[
     out = [f"# delan reproduce: {meta['sizes']['name']} run", "",
            f"Command: `{meta['command']}`  ", f"Machine: {meta['machine']}  ",
            f"Wall time: {meta['wall_s']:.0f} s; cells: {meta['grid']['cells']} "
-           f"({meta['grid']['cached']} cached, {meta['grid']['computed']} computed, {meta['grid']['failed']} failed); "
+           f"({meta['grid']['cached']} cached, {meta['grid']['computed']} computed, {meta['grid']['failed']} failed"
+           + (f", {meta['grid']['missing']} MISSING: not computed, reported as n/a" if meta['grid'].get('missing') else "")
+           + "); "
            f"code version {meta['code_version']}", "",
            "`variant`: `paper` = the model as the paper describes it (no nominal prior, networks from scratch, "
            "the paper's losses), `ours` = as delan_ros ships it (residual nominal prior, least-squares start, "

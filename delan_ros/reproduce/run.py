@@ -48,13 +48,13 @@ def grid_cells(keys: Sequence[str], size: Sizes) -> list[dict[str, Any]]:
 
 def summarise(key: str, size: Sizes, lookup: Any) -> dict[str, Any]:
     """Experiment ``key``'s summary: rows of the models it ran; those that did not learn have no numbers."""
-    failed, hidden = judge(key, [c for c in grid_cells([key], size) if "variant" in c], size, lookup)
+    failed, judged, hidden = judge(key, [c for c in grid_cells([key], size) if "variant" in c], size, lookup)
     summary = EXPERIMENTS[key].summarise(hidden, size)
     summary["rows"] = [r for r in summary["rows"] if not isinstance(r.get("model"), str)
                        or r["model"].startswith("truth") or size.runs(key, r["model"])]
-    mark(key, summary, size, failed)
+    mark(key, summary, size, failed, judged)
     if any("trained" in r for r in summary["rows"]):
-        summary.setdefault("goals", []).append(learned_goal(key, failed))
+        summary.setdefault("goals", []).append(learned_goal(key, failed, judged))
     return summary
 
 
@@ -72,13 +72,14 @@ def machine() -> str:
 
 def reproduce(out: str | Path, *, sizes: str | Sizes = "quick", only: str | Sequence[str] | None = None,
               address: str | None = None, workers: int = 2, cache_dir: str | Path | None = None,
-              progress: bool = True, command: str | None = None) -> dict[str, Any]:
+              progress: bool = True, command: str | None = None, compute: bool = True) -> dict[str, Any]:
     """Run the experiments and write ``out/results.json``, ``out/results.md`` and the figures.
 
     Args:
         out: output folder. sizes: ``quick``, ``full``, ``ci`` or a :class:`Sizes`.
         only: experiment keys (default all nine). address: a Ray cluster to join (default: a local
             Ray with ``workers`` CPUs). cache_dir: the result cache (default ``out/cache``).
+        compute: False writes the report from the cached cells only (the others reported as missing).
     Returns:
         ``{"results": {key: summary}, "figures": [paths], "grid": stats, "wall_s": s}``.
     """
@@ -92,7 +93,7 @@ def reproduce(out: str | Path, *, sizes: str | Sizes = "quick", only: str | Sequ
     out.mkdir(parents=True, exist_ok=True)
     cache = ResultCache(cache_dir or out / "cache")
     cells = grid_cells(keys, size)
-    results, stats = run_grid(cells, cache, address=address, workers=workers, progress=progress)
+    results, stats = run_grid(cells, cache, address=address, workers=workers, progress=progress, compute=compute)
 
     def lookup(cell: dict[str, Any]) -> dict[str, Any] | None:
         r = results.get(cache.key(cell))

@@ -185,7 +185,7 @@ def test_reproduce_on_ray_cache_report_and_training(tmp_path: Path, local_ray) -
         entry = json.loads(path.read_text())
         if entry["cell"]["kind"] == "train_eval":
             res = entry["result"]
-            gains[(entry["cell"]["model"], entry["cell"]["variant"], json.dumps(entry["cell"]["train"]))] = \
+            gains[(entry["cell"]["model"], entry["cell"]["variant"], path.stem)] = \
                 res["tests"]["test"]["r2_mean"] - res["untrained"]["r2_mean"]
     paper = [g for (m, v, _), g in gains.items() if v == "paper"]
     ours = [g for (m, v, _), g in gains.items() if v == "ours"]

@@ -64,7 +64,7 @@ def fmt(x: float | None, spec: str = ".4f") -> str:
 def compare(ours: float | None, paper: float, higher_is_better: bool = True) -> str:
     """"better by x" / "worse by x" of ours against the paper's number."""
     if ours is None:
-        return "failed"
+        return "no number: failed or not trained"
     better = ours > paper if higher_is_better else ours < paper
     return f"{'better' if better else 'worse'} by {abs(ours - paper):.4g}"
 
