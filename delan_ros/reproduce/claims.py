@@ -42,7 +42,7 @@ def _f(x: float) -> str:
 
 def _order(values: dict[str, float | None], order: tuple[str, ...], lower_is_better: bool = False) -> Verdict:
     """Whether the measured values keep the paper's order (models without a value left out, >= 2 needed)."""
-    have = [(m, values[m]) for m in order if values.get(m) is not None]
+    have = [(m, float(v)) for m in order if (v := values.get(m)) is not None]
     if len(have) < 2:
         return _missing([m for m in order if values.get(m) is None])
     sign = -1 if lower_is_better else 1

@@ -42,7 +42,8 @@ class GridStats:
     def to_dict(self) -> dict[str, Any]:
         busy, cpu = sum(self.cell_seconds), sum(self.cell_cpu_seconds)
         return {"cells": self.cells, "cached": self.cached, "computed": self.computed,
-                "failed": self.failed, "missing": self.missing, "wall_s": round(self.wall_s, 1), "workers": self.workers,
+                "failed": self.failed, "missing": self.missing, "wall_s": round(self.wall_s, 1),
+                "workers": self.workers,
                 "cell_seconds_total": round(busy, 1),
                 "cell_seconds_mean": round(busy / len(self.cell_seconds), 2) if self.cell_seconds else None,
                 "cell_cpu_seconds_total": round(cpu, 1),

@@ -110,4 +110,5 @@ def learned_goal(key: str, failed: dict[str, str], judged: set[str]) -> dict[str
              **{k: "Table 4" for k in TRANSPORT_KEYS}}.get(key, "")
     return {"goal": f"every model has learned at these sizes (R2 >= {FLOOR} on {where}, ffnn >= {FFNN_FLOOR})",
             "met": (not failed) if judged else None,
-            "detail": ("not measured" if not judged else f"all {len(judged)} did" if not failed else NOT_TRAINED + " (kept out of the claims): " + ", ".join(failed.values()))}
+            "detail": ("not measured" if not judged else f"all {len(judged)} did" if not failed
+                       else NOT_TRAINED + " (kept out of the claims): " + ", ".join(failed.values()))}

@@ -41,7 +41,7 @@ def public(summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def write_json(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[str, Any]) -> None:
-    doc = {k: public(summaries[k]) for k in RESULT_KEYS if k in summaries}
+    doc: dict[str, Any] = {k: public(summaries[k]) for k in RESULT_KEYS if k in summaries}
     doc["claims"] = claims(summaries)
     doc["meta"] = meta
     path.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf-8")
@@ -50,11 +50,12 @@ def write_json(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[str,
 def write_markdown(path: Path, summaries: dict[str, dict[str, Any]], meta: dict[str, Any],
                    figures: list[Path]) -> None:
     """results.md: per experiment its goals, honest lines and the table (paper beside ours)."""
+    missing = meta["grid"].get("missing")
     out = [f"# delan reproduce: {meta['sizes']['name']} run", "",
            f"Command: `{meta['command']}`  ", f"Machine: {meta['machine']}  ",
            f"Wall time: {meta['wall_s']:.0f} s; cells: {meta['grid']['cells']} "
            f"({meta['grid']['cached']} cached, {meta['grid']['computed']} computed, {meta['grid']['failed']} failed"
-           + (f", {meta['grid']['missing']} MISSING: not computed, reported as n/a" if meta['grid'].get('missing') else "")
+           + (f", {missing} MISSING: not computed, reported as n/a" if missing else "")
            + "); "
            f"code version {meta['code_version']}", "",
            "`variant`: `paper` = the model as the paper describes it (no nominal prior, networks from scratch, "
