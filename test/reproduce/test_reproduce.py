@@ -196,8 +196,13 @@ def test_reproduce_on_ray_cache_report_and_training(tmp_path: Path, local_ray) -
     # a rerun reads everything from the cache; a wider lambda grid computes only its new cells
     again = reproduce(out, sizes=CI, only=ONLY, progress=False)
     assert again["grid"]["computed"] == 0 and again["grid"]["cached"] == grid["cells"]
+    report = reproduce(tmp_path / "report", sizes=replace(CI, lambdas=(*CI.lambdas, 100.0)), only="fig5",
+                       progress=False, cache_dir=out / "cache", compute=False)  # --report-only: nothing trained
+    assert report["grid"]["missing"] == 2 and report["grid"]["computed"] == 0
+    assert [r["ours"] for r in report["results"]["fig5"]["rows"] if r["lambda"] == 100.0] == [None, None]
+    assert "2 MISSING" in (tmp_path / "report" / "results.md").read_text()
     wider = reproduce(out, sizes=replace(CI, lambdas=(*CI.lambdas, 100.0)), only="fig5", progress=False)
-    assert wider["grid"]["computed"] == 2 and wider["grid"]["cached"] == len(CI.lambdas) * 2
+    assert wider["grid"]["computed"] == 2 and wider["grid"]["cached"] == len(CI.lambdas) * 2 + 2  # + 2 references
 
 
 def test_claims_hold_break_or_are_not_measured() -> None:
