@@ -350,7 +350,7 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                        "cached (a rerun computes only what changed). See docs/reproduce.md.")
     size = p.add_mutually_exclusive_group()
     size.add_argument("--quick", dest="sizes", action="store_const", const="quick",
-                      help="small sizes: about 5 min on 2 idle cores, 9 CPU-min (default)")
+                      help="74 cells, 40 x 6 s of data each: about 16 CPU-min, 10 min on 2 idle cores (default)")
     size.add_argument("--full", dest="sizes", action="store_const", const="full",
                       help="the paper's sizes (200 trajectories x 8 s; a cluster job)")
     size.add_argument("--medium", dest="sizes", action="store_const", const="medium",

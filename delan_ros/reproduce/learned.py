@@ -76,7 +76,7 @@ def judge(key: str, cells: list[dict[str, Any]], sizes: Sizes, results: Results)
 
     Returns ``(failed, judged, lookup)``: ``failed`` maps a reference to "model (variant) R2",
     ``judged`` holds the references that were computed, ``lookup`` is ``results`` with every cell of a
-    failed model answered None (so no note or figure shows it).
+    failed model, or of one whose reference is missing, answered None (so no note or figure shows it).
     """
     failed: dict[str, str] = {}
     judged: set[str] = set()
@@ -93,7 +93,8 @@ def judge(key: str, cells: list[dict[str, Any]], sizes: Sizes, results: Results)
             failed[ident] = f"{cell['model']} ({cell['variant']}){env} {r2:.3f}"
 
     def hidden(cell: dict[str, Any]) -> dict[str, Any] | None:
-        return None if _ident(key, cell, sizes) in failed else results(cell)
+        ident = _ident(key, cell, sizes)  # a model not judged (reference not computed) shows nothing either
+        return None if ident is not None and (ident in failed or ident not in judged) else results(cell)
 
     return failed, judged, hidden
 
@@ -103,7 +104,7 @@ def mark(key: str, summary: dict[str, Any], sizes: Sizes, failed: dict[str, str]
     for row in summary["rows"]:
         ident = _ident(key, row, sizes)
         if ident is not None:
-            row["trained"] = NOT_TRAINED if ident in failed else ("yes" if ident in judged else "n/a")
+            row["trained"] = NOT_TRAINED if ident in failed else ("yes" if ident in judged else "n/a: reference not computed")
 def learned_goal(key: str, failed: dict[str, str], judged: set[str]) -> dict[str, Any]:
     """The run's check that every model it reports has learned."""
     where = {"table2": "its own cell", **{k: f"Fig 7 {REFERENCE_SCENARIO}" for k in UR5_KEYS},
