@@ -104,7 +104,10 @@ def mark(key: str, summary: dict[str, Any], sizes: Sizes, failed: dict[str, str]
     for row in summary["rows"]:
         ident = _ident(key, row, sizes)
         if ident is not None:
-            row["trained"] = NOT_TRAINED if ident in failed else ("yes" if ident in judged else "n/a: reference not computed")
+            row["trained"] = (NOT_TRAINED if ident in failed
+                              else "yes" if ident in judged else "n/a: reference not computed")
+
+
 def learned_goal(key: str, failed: dict[str, str], judged: set[str]) -> dict[str, Any]:
     """The run's check that every model it reports has learned."""
     where = {"table2": "its own cell", **{k: f"Fig 7 {REFERENCE_SCENARIO}" for k in UR5_KEYS},
