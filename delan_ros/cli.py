@@ -422,11 +422,14 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     size = p.add_mutually_exclusive_group()
     size.add_argument("--quick", dest="sizes", action="store_const", const="quick",
-                      help="small sizes: about 5 min on 2 idle cores, 9 CPU-min (default)")
+                      help="74 cells, 40 x 6 s of data each: about 16 CPU-min, 10 min on 2 idle cores (default)")
     size.add_argument("--full", dest="sizes", action="store_const", const="full",
                       help="the paper's sizes (200 trajectories x 8 s; a cluster job)")
     size.add_argument("--medium", dest="sizes", action="store_const", const="medium",
                       help="3x the quick data, bigger nets (hours for all nine on 2 cores; use with --only)")
+    size.add_argument("--headline", dest="sizes", action="store_const", const="headline",
+                      help="the cells that carry the paper's claims (Tables 2, 4, Figs 7, 8) at the paper's "
+                      "sizes: about 3 h on 2 cores, resumable (docs/reproduce.md)")
     size.add_argument("--ci", dest="sizes", action="store_const", const="ci", help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, required=True, help="output folder (results.json, results.md, PNGs)")
     p.add_argument("--only", default=None, help="comma-separated experiments, e.g. fig7,table5 (default all)")
@@ -434,6 +437,8 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=2, help="CPUs of the local Ray (default 2)")
     p.add_argument("--cache", type=Path, default=None, help="result cache folder (default OUT/cache)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--report-only", action="store_true",
+                   help="write the report from the cached cells only (missing cells reported as missing)")
     p.set_defaults(handler=_run_reproduce, sizes="quick")
 
 
@@ -442,14 +447,16 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
     try:
         done = reproduce(args.out, sizes=args.sizes, only=args.only, address=args.address,
-                         workers=args.workers, cache_dir=args.cache, progress=not args.no_progress)
+                         workers=args.workers, cache_dir=args.cache, progress=not args.no_progress,
+                         compute=not args.report_only)
     except RuntimeError as error:  # no Ray, a cluster that cannot be reached
         raise CommandError(str(error)) from error
     grid = done["grid"]
     print(f"{grid['cells']} cells ({grid['cached']} cached, {grid['computed']} computed, "
-          f"{grid['failed']} failed) in {done['wall_s']:.0f} s; wrote {args.out / 'results.json'}, "
+          f"{grid['failed']} failed{', ' + str(grid['missing']) + ' missing' if grid['missing'] else ''}) "
+          f"in {done['wall_s']:.0f} s; wrote {args.out / 'results.json'}, "
           f"{args.out / 'results.md'} and {len(done['figures'])} figures")
-    return 1 if grid["failed"] else 0
+    return 1 if grid["failed"] or grid["missing"] else 0
 
 
 VERBS: list[Callable[[argparse._SubParsersAction], None]] = [
