@@ -108,8 +108,9 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
                    "rate, 500 e-Series / 125 CB3)")
     p.add_argument("--sim-rate", type=positive_float, help="internal rate [Hz], an integer multiple "
                    "of --rate; the output is decimated (default: --rate)")
-    p.add_argument("--trajectory", choices=["ptp", "fourier"], default="ptp",
-                   help="ptp: paper Eq. 23 point to point; fourier: multi-harmonic (default ptp)")
+    p.add_argument("--trajectory", choices=["ptp", "fourier", "eq23"], default="ptp",
+                   help="ptp: rest-to-rest moves with dwells of 0.3-2 s (some joints holding while "
+                   "others move); fourier: multi-harmonic; eq23: one paper Eq. 23 move (default ptp)")
     p.add_argument("--scenario", default="none", help="external force: none, random_disturbance, "
                    "vibration, push_pull, load_unload, cyclic, impact, ramp, transport (default none)")
     p.add_argument("--magnitude", type=float, default=1.0,

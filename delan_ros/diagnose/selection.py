@@ -161,19 +161,31 @@ class Selector:
                 return Candidate(name, fit, mask, sc.loss(sse), sse, valid=False)
         else:
             mask, tvals = self._own_joints(fit, names, sse)
+        valid_form = all(self._beats_counterpart(n, joints, fit, sse) for n in names)
         before, after = sc.loss(base_sse), sc.loss(sse)
         total = float(np.sum(before))
         gain = (total - float(np.sum(after))) / excess(total, float(sc.floor @ sc.w2))
         # evidence: the total held-out loss, or the strongest joint the effect acts on
         t = max(gain_stat(before, after), float(np.max(tvals[mask])) if mask.any() else 0.0)
         valid = bool(mask.any() and max(gain, self._local_gain(base_sse, sse, mask)) > c.min_rel_gain
-                     and t > c.t_crit)
+                     and t > c.t_crit and valid_form)
         if name == "payload" and valid:
             mass = delta_effects(self.ctx, fit).get("payload", {}).get("mass", 0.0)
             base_mass = self.ctx.base.get("payload", {}).get("mass", 0.0)
             valid = mass + base_mass >= 0.0
         return Candidate(name, fit, mask, after, sse, valid=valid, gain=gain, t_stat=t,
                          parts=parts)
+
+    def _beats_counterpart(self, name: str, joints: Mapping[str, np.ndarray], fit: Fit,
+                           sse: np.ndarray) -> bool:
+        """Whether the fit beats its component's counterpart (the same form without the physics,
+        e.g. a delay's mirror image, refitted with its nonlinear parameter held) by the acceptance
+        standard held out; True when the component has none."""
+        other = component(name).counterpart(fit)
+        if other is None:
+            return True
+        rival = fit_model(self.ctx, {k: joints[k] for k in fit.joints}, self.split, init=other)
+        return self.better_sse(self.scorer.sse(rival.pred), sse)[0]
 
     def excluded(self, name: str) -> np.ndarray:
         """Joints (6,) where ``name`` may not be tried (its best fit there was implausible)."""

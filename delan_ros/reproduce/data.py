@@ -52,6 +52,7 @@ def real_spec(split: str, *, resample_hz: float | None, max_files: int | None) -
 
 def _sim_config(spec: dict[str, Any]) -> SimConfig:
     return SimConfig(robot=spec["robot"], trajectories=spec["trajectories"], duration=spec["duration"],
+                     trajectory=spec.get("trajectory", "eq23"),  # the paper's Eq. 23 moves
                      rate_hz=spec["rate_hz"], sim_rate_hz=spec["sim_rate_hz"],
                      scenario=spec["scenario"], magnitude=spec["magnitude"], preset=spec["preset"],
                      effects=spec["effects"], seed=spec["seed"],

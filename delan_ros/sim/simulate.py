@@ -24,7 +24,8 @@ from delan_ros.robot.model import RobotModel, load_robot
 from delan_ros.sim.effects import apply_effects, effects_to_jsonable, validate_effects
 from delan_ros.sim.forces import SCENARIOS, make_scenario, wrench_tool0
 from delan_ros.sim.motor import NoiseModel, downsample, preset
-from delan_ros.sim.trajectories import Fourier, PointToPoint, random_trajectory, sample_times
+from delan_ros.sim.trajectories import (TRAJECTORY_KINDS, Fourier, PointToPoint, RestToRest,
+                                        random_trajectory, sample_times)
 
 LOG = logging.getLogger(__name__)
 
@@ -42,7 +43,8 @@ class SimConfig:
         trajectories: number of recordings; duration: seconds each.
         rate_hz: output rate (None: the robot's RTDE rate, 500 Hz e-Series / 125 Hz CB3).
         sim_rate_hz: internal rate, an integer multiple of rate_hz (None: rate_hz).
-        trajectory: ``ptp`` (paper Eq. 23) or ``fourier``.
+        trajectory: ``ptp`` (rest-to-rest moves with dwells of 0.3-2 s, some joints holding while
+            others move), ``fourier`` or ``eq23`` (one paper Eq. 23 move per recording).
         scenario: force scenario (:data:`delan_ros.sim.forces.SCENARIOS`); magnitude: its scale.
         preset: ``ideal`` or ``realistic`` (effects + noise); effects: extra / overriding effects.
         noise: sensor noise overriding the preset's (None: the preset's).
@@ -75,6 +77,9 @@ class SimConfig:
             raise ValueError(f"trajectories must be >= 1, got {self.trajectories}")
         if not self.duration > 0:
             raise ValueError(f"duration must be > 0, got {self.duration}")
+        if self.trajectory not in TRAJECTORY_KINDS:
+            raise ValueError(f"unknown trajectory kind '{self.trajectory}': expected one of "
+                             f"{', '.join(TRAJECTORY_KINDS)}")
         if self.scenario not in SCENARIOS:
             raise ValueError(f"unknown force scenario '{self.scenario}': expected one of "
                              f"{', '.join(SCENARIOS)}")
@@ -86,7 +91,9 @@ class SimConfig:
 
 def _trajectory_dict(traj: PointToPoint | Fourier) -> dict[str, Any]:
     if isinstance(traj, PointToPoint):
-        return {"kind": "ptp", "q0": traj.q0.tolist(), "qf": traj.qf.tolist(), "duration_s": traj.duration}
+        return {"kind": "eq23", "q0": traj.q0.tolist(), "qf": traj.qf.tolist(), "duration_s": traj.duration}
+    if isinstance(traj, RestToRest):
+        return {"kind": "ptp", "knots_s": traj.knots.tolist(), "goals": traj.goals.tolist()}
     return {"kind": "fourier", "q_center": traj.q_center.tolist(), "a": traj.a.tolist(),
             "b": traj.b.tolist(), "base_hz": traj.base_hz}
 

@@ -12,7 +12,10 @@ import numpy as np
 
 from delan_ros.robot.params import RobotParams
 
-TRAJECTORY_KINDS: tuple[str, ...] = ("ptp", "fourier")
+TRAJECTORY_KINDS: tuple[str, ...] = ("ptp", "fourier", "eq23")
+DWELL_S = (0.3, 2.0)  # [s] holds between the moves of a rest-to-rest trajectory
+MOVE_S = (0.8, 3.0)  # [s] duration of one move
+MOVING_SHARE = 0.6  # chance that a joint moves in a move (the others hold)
 
 
 @dataclass(frozen=True)
@@ -38,6 +41,39 @@ class PointToPoint:
     def max_velocity(self) -> np.ndarray:
         """Peak |qd| per joint = 2 |qf - q0| / T (at t = T/2)."""
         return 2 * np.abs(self.qf - self.q0) / self.duration
+
+
+@dataclass(frozen=True)
+class RestToRest:
+    """Rest-to-rest moves between dwells, as in a pick-and-place cell: segment k runs from
+    ``knots[k]`` to ``knots[k + 1]`` [s] and takes each joint from ``goals[k]`` to ``goals[k + 1]``
+    with the Eq. 23 profile (zero velocity and acceleration at both ends); a joint whose goals are
+    equal holds (a dwell when all do). Held at the last goal after the last knot.
+
+    Attributes:
+        knots: (K + 1,) increasing times [s], knots[0] = 0; goals: (K + 1, 6) positions [rad].
+    """
+
+    knots: np.ndarray
+    goals: np.ndarray
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, qd, qdd (N, 6) at times t (N,) [s]."""
+        t = np.clip(np.asarray(t, dtype=float), self.knots[0], self.knots[-1])
+        k = np.clip(np.searchsorted(self.knots, t, side="right") - 1, 0, self.knots.size - 2)
+        T = (self.knots[k + 1] - self.knots[k])[:, None]
+        s = (t - self.knots[k])[:, None]
+        w = 2 * np.pi / T
+        slope = (self.goals[k + 1] - self.goals[k]) / T
+        q = self.goals[k] + slope * (s - np.sin(w * s) / w)
+        qd = slope * (1 - np.cos(w * s))
+        qdd = slope * w * np.sin(w * s)
+        return q, qd, qdd
+
+    @property
+    def max_velocity(self) -> np.ndarray:
+        """Peak |qd| per joint over all moves."""
+        return np.max(2 * np.abs(np.diff(self.goals, axis=0)) / np.diff(self.knots)[:, None], axis=0)
 
 
 @dataclass(frozen=True)
@@ -77,7 +113,7 @@ class Fourier:
         return (w[:, None] * (np.abs(self.a) + np.abs(self.b))).sum(0)
 
 
-Trajectory = PointToPoint | Fourier
+Trajectory = PointToPoint | RestToRest | Fourier
 
 
 def _limits(params: RobotParams, position_fraction: float,
@@ -107,6 +143,30 @@ def random_ptp(params: RobotParams, duration: float, rng: np.random.Generator, *
     return PointToPoint(q0, qf, float(duration))
 
 
+def random_rest_to_rest(params: RobotParams, duration: float, rng: np.random.Generator, *,
+                        position_fraction: float = 0.5, velocity_fraction: float = 0.5) -> RestToRest:
+    """Random rest-to-rest motion covering ``duration`` [s]: moves of 0.8-3 s (:data:`MOVE_S`) in
+    which each joint moves with chance 0.6 (at least one does; the others hold), each followed by a
+    dwell of 0.3-2 s (:data:`DWELL_S`) with every joint at rest. Goals uniform in +-fraction *
+    position_limit within the reach that keeps each move's peak speed within the velocity limit."""
+    if not duration > 0:
+        raise ValueError(f"duration must be > 0, got {duration}")
+    qlim, vlim = _limits(params, position_fraction, velocity_fraction)
+    knots, goals = [0.0], [rng.uniform(-qlim, qlim)]
+    while knots[-1] < duration:
+        move = float(rng.uniform(*MOVE_S))
+        reach = vlim * move / 2  # largest |qf - q0| keeping the peak speed within vlim
+        q0 = goals[-1]
+        qf = rng.uniform(np.maximum(-qlim, q0 - reach), np.minimum(qlim, q0 + reach))
+        moving = rng.random(q0.size) < MOVING_SHARE
+        moving[int(rng.integers(q0.size))] = True
+        knots.append(knots[-1] + move)
+        goals.append(np.where(moving, qf, q0))
+        knots.append(knots[-1] + float(rng.uniform(*DWELL_S)))
+        goals.append(goals[-1])
+    return RestToRest(np.array(knots), np.array(goals))
+
+
 def random_fourier(params: RobotParams, duration: float, rng: np.random.Generator, *,
                    harmonics: int = 5, position_fraction: float = 0.5,
                    velocity_fraction: float = 0.5) -> Fourier:
@@ -130,8 +190,11 @@ def random_fourier(params: RobotParams, duration: float, rng: np.random.Generato
 
 def random_trajectory(kind: str, params: RobotParams, duration: float, rng: np.random.Generator,
                       **kwargs: float) -> Trajectory:
-    """A random trajectory of ``kind`` (``ptp`` or ``fourier``)."""
+    """A random trajectory of ``kind``: ``ptp`` (rest-to-rest moves with dwells), ``fourier`` or
+    ``eq23`` (one paper Eq. 23 move over the whole duration)."""
     if kind == "ptp":
+        return random_rest_to_rest(params, duration, rng, **kwargs)
+    if kind == "eq23":
         return random_ptp(params, duration, rng, **kwargs)
     if kind == "fourier":
         return random_fourier(params, duration, rng, **kwargs)

@@ -54,25 +54,33 @@ def fourier(rng: np.random.Generator, period: float) -> Motion:
 
 
 def point_to_point(rng: np.random.Generator, duration: float) -> Motion:
-    """Quintic moves between random waypoints, each joint with its own timing, short dwells."""
-    knots, goals = [], []
-    for j in range(6):
-        t, ts, qs = 0.0, [0.0], [Q_HOME[j]]
-        while t < duration + 5:
-            t += float(rng.uniform(0.8, 3.0))
-            ts.append(t)
-            qs.append(Q_HOME[j] + rng.uniform(-1, 1) * SPAN[j])
-            if rng.random() < 0.3:  # dwell
-                t += float(rng.uniform(0.2, 1.0))
-                ts.append(t)
-                qs.append(qs[-1])
-        knots.append(np.array(ts))
-        goals.append(np.array(qs))
+    """Rest-to-rest quintic moves between random waypoints with dwells, as in a pick-and-place cell:
+    moves of 0.8-3 s in which a random subset of the joints moves (the others hold), each followed
+    by a dwell of 0.3-2 s (all joints at rest) with probability 0.6."""
+    knots: list[list[float]] = [[0.0] for _ in range(6)]
+    goals: list[list[float]] = [[float(Q_HOME[j])] for j in range(6)]
+    t = 0.0
+    while t < duration + 5:
+        length = float(rng.uniform(0.8, 3.0))
+        moving = rng.random(6) < 0.6
+        moving[int(rng.integers(6))] = True
+        t += length
+        for j in range(6):
+            knots[j].append(t)
+            goals[j].append(float(Q_HOME[j] + rng.uniform(-1, 1) * SPAN[j]) if moving[j]
+                            else goals[j][-1])
+        if rng.random() < 0.6:  # dwell: every joint at rest
+            t += float(rng.uniform(0.3, 2.0))
+            for j in range(6):
+                knots[j].append(t)
+                goals[j].append(goals[j][-1])
+    knots_a = [np.array(ts) for ts in knots]
+    goals_a = [np.array(qs) for qs in goals]
 
     def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         q, qd, qdd = (np.empty((t.size, 6)) for _ in range(3))
         for j in range(6):
-            ts, qs = knots[j], goals[j]
+            ts, qs = knots_a[j], goals_a[j]
             k = np.clip(np.searchsorted(ts, t, side="right") - 1, 0, ts.size - 2)
             h = ts[k + 1] - ts[k]
             s = np.clip((t - ts[k]) / h, 0.0, 1.0)

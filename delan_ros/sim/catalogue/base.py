@@ -152,6 +152,13 @@ class Effect:
         Default: every joint."""
         return np.ones(6, dtype=bool)
 
+    def counterpart(self, fit: Any) -> Any | None:
+        """A fit of the same form (a :class:`delan_ros.diagnose.fit.Fit` to refit from, its
+        nonlinear parameters held) that the finding must beat significantly held out, because it
+        shares everything with the finding but the physics (a delay's mirror image, an advance
+        with the same interpolation between samples); None (default): no such test."""
+        return None
+
     def report(self, ctx: Any, fit: Any, mask: np.ndarray) -> EffectParams | None:
         """Catalogue parameters of a fitted change (:class:`delan_ros.diagnose.fit.Fit`) on the
         joints of ``mask``; None when nothing is left. Default: per-joint linear parameters named

@@ -49,6 +49,14 @@ class TimeDelay(Effect):
     def delay(self, current, stamps, p):
         return time_delay(current, stamps, p["delay_s"])
 
+    def counterpart(self, fit):
+        # Interpolating the columns between samples averages their noise (noisy velocities through
+        # a Coulomb tanh at standstill), and the friction edges at starts and stops favour a shift
+        # of either sign: a delay only counts when it beats the advance of the same size.
+        from dataclasses import replace
+
+        return replace(fit, delay=-fit.delay) if fit.delay > 0 else None
+
     def report(self, ctx, fit, mask):
         return {"delay_s": float(fit.delay)}
 
