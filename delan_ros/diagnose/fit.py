@@ -28,8 +28,6 @@ from delan_ros.sim.catalogue import COMPONENTS, component
 LOG = logging.getLogger(__name__)
 
 DELAY_RANGE = (0.0, 0.1)  # [s] total delay searched
-VS_RANGE = (0.002, 1.0)  # [rad/s] Stribeck velocity searched
-VS_DEFAULT = 0.1
 
 
 @dataclass
@@ -41,7 +39,8 @@ class Fit:
         theta: effect -> per-joint (6, k) parameters (0 off the mask) or shared (k,) parameters.
         kappa: (6,) g_base / g_true (1 without drive_gain_error).
         delay: added delay [s] (total = base delay + delay).
-        v_s: Stribeck velocity [rad/s] or None.
+        searched: effect -> its searched nonlinear parameter (the component's ``search``: the
+            Stribeck velocity, the Dahl length), a float, or the base model's value.
         pred: (N, 6) predicted current [A] of the fitted model (all samples).
         train_loss: weighted sum of squared errors on the fit part.
     """
@@ -50,9 +49,14 @@ class Fit:
     theta: dict[str, np.ndarray] = field(default_factory=dict)
     kappa: np.ndarray = field(default_factory=lambda: np.ones(6))
     delay: float = 0.0
-    v_s: float | None = None
+    searched: dict[str, Any] = field(default_factory=dict)
     pred: np.ndarray | None = None
     train_loss: float = float("inf")
+
+    @property
+    def v_s(self) -> float | None:
+        """The Stribeck velocity [rad/s] or None."""
+        return self.searched.get("stribeck")
 
 
 def _linear(torque_side: bool) -> list[str]:
@@ -61,13 +65,13 @@ def _linear(torque_side: bool) -> list[str]:
             and (c.acts_on in ("model", "torque")) == torque_side]
 
 
-def _linear_blocks(ctx: Context, joints: Mapping[str, np.ndarray], v_s: float | None,
+def _linear_blocks(ctx: Context, joints: Mapping[str, np.ndarray], searched: Mapping[str, Any],
                    torque_side: bool = True) -> list[tuple[str, np.ndarray, np.ndarray | None]]:
     """(name, columns (N, 6, k), joint mask or None for shared) of the linear effects fitted."""
     blocks = []
     for name in _linear(torque_side):
         if name in joints:
-            cols = ctx.columns(name, v_s if component(name).search else None)
+            cols = ctx.columns(name, searched.get(name) if component(name).search else None)
             blocks.append((name, cols, joints[name] if per_joint(name) else None))
     return blocks
 
@@ -117,7 +121,8 @@ class Step:
 
 
 class _Solver:
-    """One weighted least-squares step of the linearised model for fixed delay and v_s."""
+    """One weighted least-squares step of the linearised model for fixed delay and searched
+    parameters."""
 
     def __init__(self, ctx: Context, split: Split, joints: Mapping[str, np.ndarray]) -> None:
         self.ctx, self.joints = ctx, joints
@@ -135,7 +140,7 @@ class _Solver:
             self._last = (key, _corrections(self.ctx, self.joints, theta) + np.zeros_like(self.fixed))
         return self._last[1]
 
-    def step(self, delay: float, v_s: float | None, kappa: np.ndarray,
+    def step(self, delay: float, searched: Mapping[str, Any], kappa: np.ndarray,
              theta: Mapping[str, np.ndarray], full: bool = False, linearised: bool = False
              ) -> Step:
         """One Gauss-Newton step from ``theta`` / ``kappa`` (predictions on all samples if ``full``;
@@ -144,7 +149,7 @@ class _Solver:
         ctx, joints, rows = self.ctx, self.joints, self.rows
         d_total = ctx.d0 + delay
         shift = ctx.shifter.apply
-        blocks = _linear_blocks(ctx, joints, v_s)
+        blocks = _linear_blocks(ctx, joints, searched)
         bar_theta = {name: theta.get(name, _zeros(name, cols, mask)) for name, cols, mask in blocks}
         fixed = self.fixed
         inertia_fixed = self._corrections_at(theta)
@@ -159,7 +164,8 @@ class _Solver:
         own_index: list[list[int]] = [[] for _ in range(6)]
         own_layout: list[tuple[str, int, int]] = []
         for name, cols, mask in blocks:
-            shifted = ctx.shifted_columns(name, v_s if component(name).search else None, d_total,
+            shifted = ctx.shifted_columns(name, searched.get(name) if component(name).search else None,
+                                          d_total,
                                           rows) * kappa[None, :, None]
             for p in range(cols.shape[2]):
                 if mask is None:
@@ -176,7 +182,7 @@ class _Solver:
                 own[j].append(shifted[:, j])
                 own_index[j].append(len(own_layout))
                 own_layout.append(("drive_gain_error", int(j), 0))
-        current_blocks = _linear_blocks(ctx, joints, v_s, torque_side=False)
+        current_blocks = _linear_blocks(ctx, joints, searched, torque_side=False)
         for name, cols, mask in current_blocks:
             shifted = ctx.shifted_columns(name, None, d_total, rows)
             for p in range(cols.shape[2]):
@@ -275,6 +281,15 @@ def _line_search(loss: Callable[[float], float], lo: float, hi: float, n_grid: i
     return float(back(min(best)[1]))
 
 
+def _quantized(value: float, quantum: float | None) -> float:
+    """``value`` rounded to a log grid of ``quantum`` (relative step; None: unchanged), so that a
+    search revisits the same values and their cached columns."""
+    if quantum is None:
+        return float(value)
+    step = np.log1p(quantum)
+    return float(np.exp(np.round(np.log(value) / step) * step))
+
+
 def _golden(loss: Callable[[float], float], a: float, b: float, steps: int = 10
             ) -> list[tuple[float, float]]:
     """Golden-section search on [a, b]: its last two (loss, x) pairs."""
@@ -302,7 +317,8 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
         joints: effect -> (6,) joint mask.
         split: fit / held-out split (only ``split.train`` is used).
         init: starting values (accepted effects keep their delay / v_s unless searched).
-        search: effects whose nonlinear parameter is searched (``time_delay``, ``stribeck``).
+        search: effects whose nonlinear parameter is searched (``time_delay`` and the components
+            with a ``search`` parameter).
     Returns:
         :class:`Fit` with predictions on all samples.
     """
@@ -311,10 +327,20 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
     theta = {k: v.copy() for k, v in (init.theta if init else {}).items() if k in joints}
     kappa = init.kappa.copy() if init is not None and "drive_gain_error" in joints else np.ones(6)
     delay = init.delay if init is not None and "time_delay" in joints else 0.0
-    base_vs = ctx.base.get("stribeck", {}).get("v_s")
-    v_s = None
-    if "stribeck" in joints:
-        v_s = float(base_vs) if base_vs is not None else (init.v_s if init and init.v_s else VS_DEFAULT)
+    searched: dict[str, Any] = {}  # effect -> its searched parameter (the base model's is kept)
+    from_base: set[str] = set()
+    for name in joints:
+        comp = component(name)
+        if comp.search is None:
+            continue
+        base_value = ctx.base.get(name, {}).get(comp.search)
+        if base_value is not None:
+            searched[name] = base_value
+            from_base.add(name)
+        elif init is not None and init.searched.get(name) is not None:
+            searched[name] = init.searched[name]
+        else:
+            searched[name] = comp.search_default
     iterative = any(k in joints for k in ("drive_gain_error", "payload", "gravity_tilt"))
     n_outer = 6 if iterative else 1
     result = None
@@ -329,18 +355,23 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
                 n_grid = 11
                 if init is not None and "time_delay" in init.joints:
                     lo, hi, n_grid = max(lo, delay - 0.005), min(hi, delay + 0.005), 3
-                delay = _line_search(lambda d: solver.step(d, v_s, kappa, theta,
+                delay = _line_search(lambda d: solver.step(d, searched, kappa, theta,
                                                            linearised=True).loss, lo, hi, n_grid)
-            if "stribeck" in joints and "stribeck" in search and base_vs is None:
-                lo, hi, n_grid = VS_RANGE[0], VS_RANGE[1], 10
-                if init is not None and "stribeck" in init.joints and v_s is not None:
-                    lo, hi, n_grid = max(lo, v_s / 1.5), min(hi, v_s * 1.5), 3
-                v_s = _line_search(lambda v: solver.step(delay, v, kappa, theta,
-                                                         linearised=True).loss, lo, hi, n_grid,
-                                   log=True)
-        step = solver.step(delay, v_s, kappa, theta, full=True)
+            for name in [n for n in searched if n in search and n not in from_base]:
+                lo, hi = component(name).search_range
+                n_grid = 10
+                if init is not None and name in init.joints and init.searched.get(name) is not None:
+                    value = float(searched[name])
+                    lo, hi, n_grid = max(lo, value / 1.5), min(hi, value * 1.5), 3
+                quantum = component(name).search_quantum
+                searched[name] = _quantized(_line_search(
+                    lambda v: solver.step(delay, {**searched, name: _quantized(v, quantum)}, kappa,
+                                          theta, linearised=True).loss, lo, hi, n_grid, log=True),
+                    quantum)
+        step = solver.step(delay, searched, kappa, theta, full=True)
         theta, kappa, loss = step.theta, step.kappa, step.loss
-        result = Fit(joints=joints, theta=theta, kappa=kappa, delay=delay, v_s=v_s, pred=step.pred,
+        result = Fit(joints=joints, theta=theta, kappa=kappa, delay=delay, searched=dict(searched),
+                     pred=step.pred,
                      train_loss=loss)
         if abs(last - loss) <= 1e-5 * max(loss, 1e-12):
             break
@@ -416,7 +447,7 @@ def predict_fit(ctx: Context, fit: Fit, *, drop: tuple[str, ...] = (), joint: in
             delay = 0.0
         joints.pop(name)
         theta.pop(name, None)
-    blocks = _linear_blocks(ctx, joints, fit.v_s)
+    blocks = _linear_blocks(ctx, joints, fit.searched)
     total = kappa * _torque_sum(ctx, blocks, theta, joints)
-    total = _block_sum(_linear_blocks(ctx, joints, fit.v_s, torque_side=False), theta, total)
+    total = _block_sum(_linear_blocks(ctx, joints, fit.searched, torque_side=False), theta, total)
     return ctx.shifter.apply(total, ctx.d0 + delay) + ctx.o0

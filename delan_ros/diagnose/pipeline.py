@@ -11,6 +11,7 @@ import numpy as np
 from delan_ros.diagnose.data import DiagnoseData, Split, block_split, noise_floor
 from delan_ros.diagnose.fit import (Fit, delta_effects, fit_model, merge_effects, predict_effects,
                                     predict_fit)
+from delan_ros.diagnose.joint_order import find_swap
 from delan_ros.diagnose.lookalikes import lookalike_notes
 from delan_ros.diagnose.plausibility import DataProblem, implausible, likely_causes
 from delan_ros.diagnose.results import Accepted, Diagnosis, Finding
@@ -75,6 +76,13 @@ def diagnose(robot: RobotModel, data: DiagnoseData, *,
                       f"were missing ({'; '.join(p.problems)}); selection rerun without it there"
                       for p in problems]
             problems = []
+    swap = find_swap(robot, data, pred_sim)
+    if swap is not None:  # the data fit far better with two joints swapped: no effect explains that
+        LOG.warning("%s", swap.describe())
+        causes = [swap.describe()] + [c for c in causes if not c.startswith("joint order")]
+        problems.insert(0, DataProblem("joint_order", list(swap.joints), {"swapped": swap.what},
+                                       [f"the {swap.what} of joints {swap.joints[0]} and "
+                                        f"{swap.joints[1]} fit {swap.ratio:.0f}x better swapped"]))
     notes = lookalike_notes(findings) + selector.weak_notes() + notes
     if problems:
         for problem in problems:

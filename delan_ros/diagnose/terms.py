@@ -24,6 +24,13 @@ ONES = np.ones(6)
 ZEROS = np.zeros(6)
 
 
+def _key(value: Any) -> Any:
+    """Cache key of a searched parameter (None, a float or per-joint values)."""
+    if value is None:
+        return None
+    return tuple(np.round(np.atleast_1d(np.asarray(value, dtype=float)), 12).tolist())
+
+
 def per_joint(name: str) -> bool:
     """Whether the diagnosis selects effect ``name``'s joints one by one (else shared parameters)."""
     return component(name).per_joint
@@ -101,14 +108,15 @@ class Context:
         self._base_model: RobotModel | None = None
 
     # -- columns (current [A] per unit parameter, undelayed, nominal/base gain) ----------------
-    def columns(self, name: str, v_s: float | None = None) -> np.ndarray:
-        """Regressor columns (N, 6, k) of a linear effect; per-joint effects act on their own joint."""
-        key = (name, None if v_s is None else round(float(v_s), 12))
+    def columns(self, name: str, v_s: Any = None) -> np.ndarray:
+        """Regressor columns (N, 6, k) of a linear effect; per-joint effects act on their own joint
+        (``v_s``: the component's searched parameter, a float or per joint)."""
+        key = (name, _key(v_s))
         if key not in self._cache:
             self._cache[key] = self._build(name, v_s)
         return self._cache[key]
 
-    def _build(self, name: str, v_s: float | None) -> np.ndarray:
+    def _build(self, name: str, v_s: Any) -> np.ndarray:
         comp = component(name)
         if comp.fit not in ("linear", "given"):
             raise ValueError(f"no linear columns for effect '{name}'")
@@ -136,10 +144,10 @@ class Context:
             self._cache[key] = build()
         return self._cache[key]
 
-    def shifted_columns(self, name: str, v_s: float | None, delay: float,
+    def shifted_columns(self, name: str, v_s: Any, delay: float,
                         rows: np.ndarray) -> np.ndarray:
         """:meth:`columns` delayed by ``delay`` [s] on the given rows (cached: the fit rows repeat)."""
-        key = ("shifted", name, None if v_s is None else round(float(v_s), 12),
+        key = ("shifted", name, _key(v_s),
                round(float(delay), 12), rows.size, int(rows[0]) if rows.size else -1)
         if key not in self._cache:
             stale = [k for k in self._cache if k[0] == "shifted"]

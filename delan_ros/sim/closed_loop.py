@@ -11,8 +11,10 @@ model when ``pass_wrench``.
 Plant (RK4 on forward dynamics, Pinocchio ABA): ``M qdd + c + g = i_cmd * gain_true - tau_f + J^T F``
 with the plant effects of the catalogue: ``payload`` / ``gravity_tilt`` change the plant model,
 ``rotor_inertia`` is the ABA armature, friction (the catalogue's friction components in its order:
-viscous, Coulomb, asymmetric Coulomb, Stribeck; the power flow of asymmetric Coulomb decided by the
-nominal rigid-body torque at the commanded acceleration) opposes the motion, ``drive_gain_error`` sets
+viscous, Coulomb, asymmetric Coulomb, Stribeck, friction memory; the power flow of asymmetric
+Coulomb decided by the nominal rigid-body torque at the commanded acceleration; the state of a
+stateful one, the Dahl friction of ``friction_memory``, held over each step and advanced along the
+path after it) opposes the motion, ``drive_gain_error`` sets
 ``gain_true``; ``current_offset`` and ``time_delay`` only change measured currents, so they do not act
 on the plant. ``external_wrench`` is the disturbance itself.
 """
@@ -166,13 +168,18 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
         return current, current * (ff_gain if ff_gain is not None else gain_true), wrench
 
     needs_flow = any(COMPONENTS[name].needs_flow and COMPONENTS[name].friction for name in effects)
+    # stateful friction (memory): its state is held over each step and advanced along the path
+    stateful = {name: COMPONENTS[name] for name in effects
+                if COMPONENTS[name].friction and COMPONENTS[name].stateful}
+    memory = {name: comp.start_state(effects[name]) for name, comp in stateful.items()}
 
     def accel(q: np.ndarray, qd: np.ndarray, h: int,
               held: tuple[np.ndarray, np.ndarray, np.ndarray] | None) -> np.ndarray:
         current, _, _ = held if held is not None else command(q, qd, h)
         u = des_qdd[h] + kp_ * (des_q[h] - q) + kv_ * (des_qd[h] - qd)
         flow = plant.rnea(q, qd, u) if needs_flow else None  # the nominal model (never changed)
-        tau = current * gain_true - _friction(effects, TermInputs(plant, q, qd, u, tau_flow=flow))
+        tau = current * gain_true - _friction(effects, TermInputs(plant, q, qd, u, tau_flow=flow,
+                                                                  state=memory))
         if forces is not None:
             jac = pin.computeFrameJacobian(pmodel, pdata, q, frame, world)
             tau = tau + jac[:3].T @ forces[h]
@@ -195,7 +202,10 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
         k3v = accel(q + 0.5 * dt * k2q, k3q, h + 1, held)
         k4q = qd + dt * k3v
         k4v = accel(q + dt * k3q, k4q, h + 2, held)
-        q = q + dt / 6 * (qd + 2 * k2q + 2 * k3q + k4q)
+        q_next = q + dt / 6 * (qd + 2 * k2q + 2 * k3q + k4q)
+        for name, comp in stateful.items():
+            memory[name] = comp.advance(memory[name], q, q_next, effects[name])
+        q = q_next
         qd = qd + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
     wall = time.perf_counter() - start
     return ClosedLoopResult(t, log_q, log_qd, des_q[::2][:n], des_qd[::2][:n], log_i, log_tau,

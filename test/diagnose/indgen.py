@@ -4,7 +4,9 @@ Written from the formulas of CONTRACT section 6 and nothing else: it does not ca
 ``delan_ros.sim.effects`` (nor the closed loop). Rigid-body torque comes from Pinocchio's RNEA on a
 *copy* of the Pinocchio model (payload added as a body inertia, gravity rotated with scipy);
 friction, rotor inertia, gain and offset terms are written out here; a delay is produced by
-evaluating the analytic trajectory at ``t - d`` (no interpolation). Trajectories: Fourier series
+evaluating the analytic trajectory at ``t - d`` (no interpolation); Coulomb friction with memory
+(Dahl) by backward-Euler steps of its differential equation along the analytic path sampled at
+2.5 kHz or finer (not the catalogue's exact exponential steps). Trajectories: Fourier series
 and point-to-point quintic moves with dwells; measurements: positions quantised to 1e-4 rad,
 velocities as the encoder's, accelerations as the data layer computes them (zero-phase low-pass
 of the velocities, then central differences), white
@@ -120,10 +122,14 @@ class Arm:
         data = model.createData()
         return np.array([pin.rnea(model, data, q[k], qd[k], qdd[k]) for k in range(q.shape[0])])
 
-    def current(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        """Noise-free motor current (N, 6) [A] at the given (true) states."""
+    def current(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                memory: np.ndarray | None = None) -> np.ndarray:
+        """Noise-free motor current (N, 6) [A] at the given (true) states (``memory``: the Dahl
+        friction torque (N, 6) along the path, see :func:`dahl_along`)."""
         e = self.effects
         tau = self._rnea(self.true, q, qd, qdd)
+        if memory is not None:
+            tau = tau + memory
         sgn = np.tanh(qd / SMOOTH)
         if "viscous_friction" in e:
             tau = tau + np.asarray(e["viscous_friction"]["b"]) * qd
@@ -146,6 +152,26 @@ class Arm:
         if "current_offset" in e:
             i = i + np.asarray(e["current_offset"]["offset"])
         return i
+
+
+def dahl_along(motion: Motion, t: np.ndarray, c: np.ndarray, x0: np.ndarray, sub: int = 20
+               ) -> np.ndarray:
+    """Dahl friction (N, 6) [N m] at the times t (uniform), F = 0 at t[0]: dF/dq = (c / x0)
+    (1 - F sign(dq) / c) integrated by backward Euler, F_new = (F + s c u) / (1 + u) with
+    u = |dq| / x0, over ``sub`` steps of the analytic path per sample."""
+    dt = (t[1] - t[0]) / sub
+    fine = t[0] + np.arange((t.size - 1) * sub + 1) * dt
+    q, _, _ = motion(fine)
+    c, x0 = np.asarray(c, dtype=float), np.asarray(x0, dtype=float)
+    f = np.zeros(6)
+    out = np.zeros((t.size, 6))
+    for k in range(1, fine.size):
+        dq = q[k] - q[k - 1]
+        u = np.abs(dq) / x0
+        f = (f + np.sign(dq) * c * u) / (1.0 + u)
+        if k % sub == 0:
+            out[k // sub] = f
+    return out
 
 
 @dataclass
@@ -172,7 +198,11 @@ def record(robot: str, effects: dict[str, dict[str, Any]], seed: int, *, rate: f
             else point_to_point(rng, duration)
         t = np.arange(int(duration * rate)) / rate
         q, qd, _ = motion(t)
-        i_true = arm.current(*motion(t - delay))
+        memory = None
+        if "friction_memory" in effects:
+            p = effects["friction_memory"]
+            memory = dahl_along(motion, t - delay, p["c"], p["x0"], sub=max(4, int(2500 / rate)))
+        i_true = arm.current(*motion(t - delay), memory=memory)
         qm = np.round(q / QUANTUM) * QUANTUM
         qdd = joint_accelerations(np.round(t * 1e9).astype(np.int64), qd)  # as the data layer does
         if coloured:
@@ -236,6 +266,10 @@ def random_effect(name: str, rng: np.random.Generator, robot: str, probe: Record
         j = _joints(rng)
         c = _sized(rng, rms(sgn / gain), j, noise, 6.0, 30.0)
         return {"c": c, "s": c * rng.uniform(1.8, 3.0, 6), "v_s": float(rng.uniform(0.05, 0.2))}, j
+    if name == "friction_memory":  # held +-c at standstill: sized by c / gain, one x0 per case
+        j = _joints(rng)
+        x0 = float(np.exp(rng.uniform(np.log(0.002), np.log(0.03))))
+        return {"c": _sized(rng, 1.0 / gain, j, noise, 6.0, 30.0), "x0": np.full(6, x0)}, j
     if name == "rotor_inertia":
         j = _joints(rng)
         return {"inertia": _sized(rng, rms(d.qdd / gain), j, noise)}, j

@@ -18,8 +18,15 @@ from . import indgen
 
 SINGLE = ("viscous_friction", "coulomb_friction", "asymmetric_coulomb", "stribeck", "rotor_inertia",
           "payload", "drive_gain_error", "current_offset", "time_delay", "gravity_tilt")
+#: Drawn in place of one hidden effect in about one case in ten (its own random stream, so the
+#: other cases of a seed are those of the suite before it was added).
+MEMORY = "friction_memory"
+MEMORY_SHARE = 0.1
 #: Effects that cannot be hidden together (they are the same term, or one contains the other).
-EXCLUSIVE = [{"coulomb_friction", "asymmetric_coulomb", "stribeck"}]
+EXCLUSIVE = [{"coulomb_friction", "asymmetric_coulomb", "stribeck", MEMORY}]
+#: Parameters scored against the truth (the others reported only): the Dahl length x0 of
+#: friction memory is searched on a 3 % grid and matters little where the joint travels far.
+UNSCORED = {MEMORY: ("x0",)}
 ROBOTS = ("ur10e", "ur5")
 RATES = (100.0, 125.0, 500.0)
 TOL = 0.25
@@ -55,6 +62,11 @@ def make_case(seed: int, size: int | None = None, robot: str | None = None) -> C
         names = tuple(sorted(rng.choice(SINGLE, size, replace=False))) if size else ()
         if _compatible(names):
             break
+    memory_rng = np.random.default_rng([seed, 19])
+    if names and memory_rng.random() < MEMORY_SHARE:
+        friction = [n for n in names if n in EXCLUSIVE[0]]
+        out = friction[0] if friction else names[int(memory_rng.integers(len(names)))]
+        names = tuple(sorted(set(names) - {out} | {MEMORY}))
     drawn = str(rng.choice(ROBOTS))
     robot = robot or drawn
     rate = float(rng.choice(RATES))
@@ -64,7 +76,8 @@ def make_case(seed: int, size: int | None = None, robot: str | None = None) -> C
     probe = indgen.record(robot, {}, seed, rate=case.rate, duration=case.duration,
                           family=case.family, noise=case.noise, coloured=case.coloured)
     for name in names:
-        case.params[name], case.joints[name] = indgen.random_effect(name, rng, robot, probe, case.noise)
+        case.params[name], case.joints[name] = indgen.random_effect(
+            name, memory_rng if name == MEMORY else rng, robot, probe, case.noise)
     return case
 
 
@@ -90,6 +103,8 @@ def param_errors(name: str, found: dict, true: dict, joints: list[int], gain: np
         errors["tilt"] = float(np.linalg.norm(rotvec(found) - rotvec(true)) / true["angle_rad"])
     else:
         for key, value in true.items():
+            if key in UNSCORED.get(name, ()):
+                continue
             value = np.asarray(value, dtype=float)
             got = np.asarray(found[key], dtype=float)
             if value.size == 6:

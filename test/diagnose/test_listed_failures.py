@@ -168,3 +168,36 @@ def test_look_alike_judged_on_its_own_joint():
     case, result, row = run_case(40113)
     assert row["right"], [(f.effect, f.joints, f.parameters, f.confidence) for f in result.findings]
     assert all(f.confidence >= 0.5 for f in result.findings)
+
+
+# -- joint swaps (issue 23 point 6) ------------------------------------------------------------------
+@pytest.mark.parametrize("joints,what", [((3, 4), "joints"), ((4, 5), "currents"), ((0, 3), "currents")])
+def test_swapped_joints_or_currents_are_a_data_problem(ur10e, joints, what):
+    # joints 3 <-> 4 swapped in every column gave confident findings (viscous b = 9.6 on J4,
+    # confidence 1.00) and no data problem; currents 4 <-> 5 or 0 <-> 3 swapped no data problem
+    effects = {"viscous_friction": {"b": per_joint({0: 3.0, 1: 3.0, 2: 2.0, 3: 1.0, 4: 1.0, 5: 1.0})},
+               "coulomb_friction": {"c": per_joint({0: 5.0, 1: 5.0, 2: 3.0, 3: 1.0, 4: 1.0, 5: 1.0})}}
+    rec = indgen.record("ur10e", effects, 3, rate=100.0, duration=30.0, family="ptp")
+    data = rec.data
+    perm = np.arange(6)
+    perm[list(joints)] = joints[::-1]
+    data.current = data.current[:, perm].copy()
+    if what == "joints":
+        data.q, data.qd, data.qdd = data.q[:, perm].copy(), data.qd[:, perm].copy(), data.qdd[:, perm].copy()
+    result = diagnose(ur10e, data)
+    problems = result.data_problems
+    assert problems and problems[0]["effect"] == "joint_order", problems
+    assert problems[0]["joints"] == sorted(joints) and problems[0]["parameters"]["swapped"] == what
+    assert any(f"joints {min(joints)} and {max(joints)} look swapped" in cause
+               for cause in problems[0]["likely_causes"]), problems[0]["likely_causes"]
+    assert all(f.confidence <= 0.5 for f in result.findings), [(f.effect, f.confidence)
+                                                               for f in result.findings]
+
+
+def test_recorded_order_is_no_data_problem(ur10e):
+    # the same data unswapped: no joint-order problem, the friction found
+    effects = {"coulomb_friction": {"c": per_joint({0: 5.0, 3: 1.0})}}
+    rec = indgen.record("ur10e", effects, 3, rate=100.0, duration=30.0, family="fourier")
+    result = diagnose(ur10e, rec.data)
+    assert not result.data_problems, result.data_problems
+    assert [f.effect for f in result.findings] == ["coulomb_friction"]

@@ -12,6 +12,7 @@ from delan_ros.sim.catalogue.coulomb_friction import CoulombFriction
 from delan_ros.sim.catalogue.current_offset import CurrentOffset
 from delan_ros.sim.catalogue.drive_gain_error import DriveGainError
 from delan_ros.sim.catalogue.external_wrench import ExternalWrench
+from delan_ros.sim.catalogue.friction_memory import FrictionMemory
 from delan_ros.sim.catalogue.gravity_tilt import GravityTilt
 from delan_ros.sim.catalogue.payload import Payload
 from delan_ros.sim.catalogue.rotor_inertia import RotorInertia
@@ -65,5 +66,5 @@ def component(name: str) -> Effect:
 
 
 for _cls in (ViscousFriction, CoulombFriction, AsymmetricCoulomb, Stribeck, RotorInertia, Payload,
-             DriveGainError, CurrentOffset, ExternalWrench, TimeDelay, GravityTilt):
+             DriveGainError, CurrentOffset, ExternalWrench, TimeDelay, GravityTilt, FrictionMemory):
     register(_cls())

@@ -54,6 +54,8 @@ class TermInputs:
         q, qd, qdd: (N, 6) joint states.
         tau_flow: (N, 6) nominal rigid-body torque deciding the power flow (asymmetric Coulomb).
         wrench: (N, 6) environment wrench on the flange (tool0) or None.
+        state: stateful effects' states (name -> (6,) array) held over one closed-loop step; None
+            in open loop (the rows of q are then one trajectory in sample order).
     """
 
     robot: Any
@@ -62,6 +64,7 @@ class TermInputs:
     qdd: np.ndarray
     tau_flow: np.ndarray | None = None
     wrench: np.ndarray | None = None
+    state: dict[str, np.ndarray] | None = None
 
 
 class Effect:
@@ -79,7 +82,13 @@ class Effect:
         needs_flow: its torque depends on ``TermInputs.tau_flow``.
         fit: how the diagnosis fits it: ``linear`` (regressor columns, :meth:`columns`), ``gain``,
             ``delay``, ``given`` (no parameter: a known term) or ``none`` (not diagnosed).
-        search: the nonlinear parameter searched by grid + golden section (``v_s``) or None.
+        search: the nonlinear parameter searched by grid + golden section (``v_s``) or None;
+            ``search_range`` the interval searched (log grid), ``search_default`` its start,
+            ``search_quantum`` a relative step the values are rounded to (columns that are costly
+            to build are then reused) or None.
+        stateful: its torque depends on the path so far (friction memory): the open-loop
+            :meth:`torque` integrates along the rows of ``TermInputs.q`` (sample order), the closed
+            loop carries :meth:`start_state` / :meth:`advance` per step and reads the held state.
         lookalikes: effects whose signature resembles this one's (for swaps and confidence).
         simpler: a special case this effect contains (chosen unless this one is significantly better).
         plainer: look-alikes with fewer parameters preferred to this one unless it is significantly
@@ -95,6 +104,10 @@ class Effect:
     needs_flow: ClassVar[bool] = False
     fit: ClassVar[str] = "linear"
     search: ClassVar[str | None] = None
+    search_range: ClassVar[tuple[float, float]] = (1e-3, 1.0)
+    search_default: ClassVar[float] = 0.1
+    search_quantum: ClassVar[float | None] = None
+    stateful: ClassVar[bool] = False
     lookalikes: ClassVar[tuple[str, ...]] = ()
     simpler: ClassVar[str | None] = None
     plainer: ClassVar[tuple[str, ...]] = ()
@@ -121,6 +134,15 @@ class Effect:
         """Friction effects: the largest d torque / d qd (6,) [N m s/rad] (closed-loop stiffness
         check of explicit integration). Default 0."""
         return np.zeros(6)
+
+    def start_state(self, p: EffectParams) -> np.ndarray:
+        """Stateful effects: the state (6,) at the start of a trajectory."""
+        raise NotImplementedError
+
+    def advance(self, state: np.ndarray, q_from: np.ndarray, q_to: np.ndarray,
+                p: EffectParams) -> np.ndarray:
+        """Stateful effects: the state (6,) after the joints moved from ``q_from`` to ``q_to``."""
+        raise NotImplementedError
 
     def gain(self, p: EffectParams) -> np.ndarray:
         """``gain`` effects: the true drive gains (6,) [N m/A]."""

@@ -24,6 +24,8 @@ class Stribeck(Effect):
               ParamSpec("v_s", "scalar", "rad/s"))
     friction = True
     search = "v_s"
+    search_range = V_S_RANGE
+    search_default = 0.1
     lookalikes = ("coulomb_friction", "asymmetric_coulomb", "viscous_friction", "current_offset")
     simpler = "coulomb_friction"
     plainer = ("current_offset",)  # on a gravity-loaded joint t_dir = -t_rev is an offset
@@ -48,7 +50,7 @@ class Stribeck(Effect):
     def report(self, ctx, fit, mask):
         th = fit.theta[self.name]
         return {"c": np.where(mask, th[:, 0], 0.0), "s": np.where(mask, th[:, 1], 0.0),
-                "v_s": float(fit.v_s)}
+                "v_s": float(fit.searched[self.name])}
 
     def merge(self, base, delta):
         return {"c": base["c"] + delta["c"], "s": base["s"] + delta["s"], "v_s": base["v_s"]}

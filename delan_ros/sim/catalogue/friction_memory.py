@@ -1,0 +1,125 @@
+"""``friction_memory``: Coulomb friction with memory (Dahl), integrated along the joint's path.
+
+dF/dq = (c / x0) (1 - F sign(dq) / c): F tends to +-c over about x0 of travel after a reversal and
+keeps its value while the joint stands still (a holding current that depends on the direction the
+joint arrived from). Parameters ``c`` [N m] and ``x0`` [rad] per joint (CONTRACT section 6). Over
+one step of constant direction s the equation integrates exactly:
+F <- s c + (F - s c) exp(-|dq| / x0), so F needs the samples in order (one trajectory from F = 0).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from delan_ros.sim.catalogue.base import Effect, ParamSpec, TermInputs
+from delan_ros.sim.catalogue.friction import negative_levels
+
+X0_RANGE = (2e-4, 0.2)  # [rad] plausible (and searched) Dahl lengths
+CHUNK = 600.0  # travel [x0] integrated at once (exp(600) is far from float64 overflow)
+CLIP = 50.0  # a step of more travel [x0] forgets the past entirely (exp(-50) = 0)
+
+
+def _unit_path(dq: np.ndarray, x0: float, z0: float) -> np.ndarray:
+    """z = F / c along one joint's steps dq (M,), from z0: (M + 1,) values, vectorised in chunks.
+
+    z[k + 1] = a_k z[k] + s_k (1 - a_k), a_k = exp(-|dq_k| / x0): inside a chunk with travel
+    U (in x0), z[n] = exp(-U[n]) (z[start] + cumsum(b_k exp(U[k + 1]))).
+    """
+    u = np.minimum(np.abs(dq) / x0, CLIP)
+    b = np.sign(dq) * (1.0 - np.exp(-u))
+    big_u = np.concatenate([[0.0], np.cumsum(u)])
+    z = np.empty(dq.size + 1)
+    z[0] = z0
+    start = 0
+    while start < dq.size:
+        end = max(int(np.searchsorted(big_u, big_u[start] + CHUNK, side="right")) - 1, start + 1)
+        end = min(end, dq.size)
+        rel = big_u[start + 1:end + 1] - big_u[start]
+        z[start + 1:end + 1] = np.exp(-rel) * (z[start] + np.cumsum(b[start:end] * np.exp(rel)))
+        start = end
+    return z
+
+
+def friction_memory(q: np.ndarray, c: np.ndarray, x0: np.ndarray,
+                    f0: np.ndarray | None = None) -> np.ndarray:
+    """Dahl friction torque (N, 6) [N m] along the positions q (N, 6) [rad] in sample order.
+
+    Args:
+        q: joint positions of one trajectory, in order.
+        c: (6,) levels [N m] (>= 0); x0: (6,) lengths [rad] (> 0).
+        f0: (6,) torque at the first sample (default 0).
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    c = np.broadcast_to(np.asarray(c, dtype=float), (q.shape[1],))
+    x0 = np.broadcast_to(np.asarray(x0, dtype=float), (q.shape[1],))
+    f0 = np.zeros(q.shape[1]) if f0 is None else np.asarray(f0, dtype=float)
+    out = np.zeros_like(q)
+    if q.shape[0] == 0:
+        return out
+    dq = np.diff(q, axis=0)
+    for j in range(q.shape[1]):
+        if c[j] != 0.0:
+            out[:, j] = c[j] * _unit_path(dq[:, j], float(x0[j]), float(f0[j] / c[j]))
+    return out
+
+
+def dahl_step(f: np.ndarray, dq: np.ndarray, c: np.ndarray, x0: np.ndarray) -> np.ndarray:
+    """F (6,) after one step dq (6,) of the joints (exact for a step of constant direction)."""
+    s = np.sign(dq)
+    return np.where(s == 0, f, s * c + (f - s * c) * np.exp(-np.abs(dq) / x0))
+
+
+class FrictionMemory(Effect):
+    name = "friction_memory"
+    nonnegative = True
+    params = (ParamSpec("c", "joint", "N m"), ParamSpec("x0", "joint", "rad"))
+    friction = True
+    stateful = True
+    search = "x0"
+    search_range = X0_RANGE
+    search_default = 0.01
+    search_quantum = 0.03  # x0 to 3 %: the path integral is built once per value
+    # at standstill Coulomb's tanh(qd / 0.01) is 0 while memory holds +-c; on motion without rests
+    # they look alike, and the plainer Coulomb is kept unless memory is significantly better
+    lookalikes = ("coulomb_friction", "stribeck", "asymmetric_coulomb", "current_offset")
+    plainer = ("coulomb_friction",)
+
+    def check(self, p: dict) -> None:
+        if not np.all(np.asarray(p["x0"]) > 0):
+            raise ValueError(f"effect 'friction_memory': x0 must be > 0 on every joint, got {p['x0']}")
+
+    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+        if x.state is not None and self.name in x.state:
+            return np.broadcast_to(x.state[self.name], np.shape(x.qd)).copy()
+        return friction_memory(x.q, p["c"], p["x0"])
+
+    def start_state(self, p: dict) -> np.ndarray:
+        return np.zeros(6)
+
+    def advance(self, state, q_from, q_to, p) -> np.ndarray:
+        return dahl_step(state, np.asarray(q_to) - np.asarray(q_from), p["c"], p["x0"])
+
+    def columns(self, ctx, nonlinear=None) -> np.ndarray:
+        if nonlinear is None:
+            raise ValueError("friction_memory columns need x0")
+        q = ctx.data.q
+        out = np.zeros((q.shape[0], 6, 1))
+        for idx in ctx.data.segments():  # F = 0 at the start of each recording
+            out[idx, :, 0] = friction_memory(q[idx], np.ones(6), nonlinear)
+        return out
+
+    def report(self, ctx, fit, mask):
+        th = fit.theta[self.name]
+        x0 = np.broadcast_to(np.asarray(fit.searched[self.name], dtype=float), (6,)).copy()
+        return {"c": np.where(mask, th[:, 0], 0.0), "x0": x0}
+
+    def merge(self, base, delta):
+        return {"c": base["c"] + delta["c"], "x0": base["x0"]}
+
+    def plausible(self, p, joints, robot) -> list[str]:
+        out = negative_levels(self.name, p, ("c",), joints)
+        x0 = np.asarray(p["x0"], dtype=float)
+        bad = [j for j in joints if not X0_RANGE[0] * 0.999 <= x0[j] <= X0_RANGE[1] * 1.001]
+        if bad:
+            out.append(f"friction_memory.x0 outside {X0_RANGE} rad on joints {bad}")
+        return out
