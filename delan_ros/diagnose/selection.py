@@ -37,6 +37,9 @@ class DiagnoseConfig:
         min_rel_gain: smallest held-out loss reduction accepted, relative to the loss before.
         min_confidence: findings below it are left out (listed in the notes).
         min_size: smallest effect reported on a joint: RMS in held-out noise std.
+        min_size_more: smallest term on a further joint of a per-joint effect that is at least
+            ``min_size`` on one of its joints (viscous friction of the wrists beside that of the
+            base joints: the effect is there, its size on each joint is what the data say).
         max_findings: most effects accepted.
         block_len: samples per held-out block (None: automatic).
         candidates: effects considered (default: the whole catalogue).
@@ -45,6 +48,7 @@ class DiagnoseConfig:
     t_crit: float = 3.0
     min_confidence: float = 0.5
     min_size: float = 0.5
+    min_size_more: float = 0.2
     min_rel_gain: float = 0.01
     max_findings: int = 11
     block_len: int | None = None
@@ -85,9 +89,12 @@ class Selector:
         """Joints whose held-out loss ``after`` is significantly below ``before`` (K, 6 block SSE)."""
         return self._joint_tests(before, after)[0]
 
-    def _joint_tests(self, before: np.ndarray, after: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(significant (6,), evidence t (6,)) per joint."""
+    def _joint_tests(self, before: np.ndarray, after: np.ndarray, size: float | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """(significant (6,), evidence t (6,)) per joint (``size``: the smallest term in noise std
+        RMS, default ``min_size``)."""
         c = self.config
+        size = c.min_size if size is None else size
         mask = np.zeros(6, dtype=bool)
         tvals = np.zeros(6)
         for j in range(6):
@@ -97,7 +104,7 @@ class Selector:
             # at least min_rel_gain of what is above the noise, and min_size^2 of the noise itself
             # (a term of RMS min_size noise std on the joint removes that much)
             tvals[j] = gain_stat(before[:, j], after[:, j])
-            mask[j] = (gain > max(c.min_rel_gain * excess(total, floor), c.min_size ** 2 * floor)
+            mask[j] = (gain > max(c.min_rel_gain * excess(total, floor), size ** 2 * floor)
                        and tvals[j] > c.t_crit)
         return mask, tvals
 
@@ -111,12 +118,13 @@ class Selector:
         """
         sc = self.scorer
         if per_joint(names[0]):
-            sig, tvals = np.zeros(6, dtype=bool), np.zeros(6)
+            sig, more, tvals = np.zeros(6, dtype=bool), np.zeros(6, dtype=bool), np.zeros(6)
             for j in range(6):
                 off = sc.sse(predict_fit(self.ctx, fit, drop=tuple(names), joint=j))
                 mask, t = self._joint_tests(off, sse)
                 sig[j], tvals[j] = mask[j], t[j]
-            return sig, tvals
+                more[j] = self._joint_tests(off, sse, self.config.min_size_more)[0][j]
+            return (more if sig.any() else sig), tvals
         return self._joint_tests(sc.sse(predict_fit(self.ctx, fit, drop=tuple(names))), sse)
 
     def evaluate(self, name: str, accepted: dict[str, np.ndarray], state: Fit | None,
@@ -482,17 +490,20 @@ class Selector:
                 break
             full_sse = sc.sse(full.pred)
             drop: tuple[str, int] | None = None
-            worst, why = np.inf, ""
+            why = "its term is not significant"
             for name, mask in accepted.items():
                 if not per_joint(name):
                     continue
+                sig = np.zeros(6, dtype=bool)
+                more = np.zeros(6, dtype=bool)
                 for j in np.flatnonzero(mask):
-                    off = predict_fit(self.ctx, full, drop=(name,), joint=int(j))
-                    sig, t = self._joint_tests(sc.sse(off), full_sse)
-                    if not sig[j]:
-                        if -np.inf < worst:
-                            drop, worst, why = (name, int(j)), -np.inf, "its term is not significant"
-                        continue
+                    off = sc.sse(predict_fit(self.ctx, full, drop=(name,), joint=int(j)))
+                    sig[j] = self._joint_tests(off, full_sse)[0][j]
+                    more[j] = self._joint_tests(off, full_sse, self.config.min_size_more)[0][j]
+                keep = more if sig.any() else sig  # further joints of an effect that is there
+                gone = np.flatnonzero(mask & ~keep)
+                if gone.size and drop is None:
+                    drop = (name, int(gone[0]))
             if drop is None:
                 break
             name, j = drop

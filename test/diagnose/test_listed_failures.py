@@ -51,13 +51,15 @@ def test_pair_members_keep_their_own_joints():
 
 
 def test_no_spurious_gain_beside_true_effects():
-    # gain error on joint 0 + Stribeck on 0, 3, 5 + 41 ms delay: a -11 % gain on joint 5 (where
-    # only friction acts) or no gain at all came back
+    # gain error + Stribeck on 0, 3, 5 + 39 ms delay: a -11 % gain on joint 5 (where only friction
+    # acts) or no gain at all came back (the case's gain moved from joint 0 to joint 1 when the ptp
+    # family gained dwells: the joints with a large enough current changed)
     case, result, row = run_case(20030)
     found = {f.effect: f for f in result.findings}
-    assert found["drive_gain_error"].joints == case.joints["drive_gain_error"] == [0]
+    assert found["drive_gain_error"].joints == case.joints["drive_gain_error"] == [1]
     gain = found["drive_gain_error"].parameters["gain"]
-    np.testing.assert_allclose(gain[1:], load_robot("ur10e").drive_gain[1:])
+    others = [0, 2, 3, 4, 5]
+    np.testing.assert_allclose(gain[others], load_robot("ur10e").drive_gain[others])
     assert row["right"], row
 
 

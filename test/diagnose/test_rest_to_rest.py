@@ -64,3 +64,26 @@ def test_no_spurious_delay_on_plain_friction_ptp():
     found = {f.effect for f in result.findings}
     assert "time_delay" not in found, [(f.effect, f.parameters) for f in result.findings]
     assert found & {"coulomb_friction", "asymmetric_coulomb"}
+
+
+def test_no_spurious_delay_beside_stribeck_and_offset_at_500_hz():
+    # one of the two misses of issue 19's held-out cases: Stribeck + offset at 500 Hz with noisy
+    # velocities got a 1 ms time_delay (half a sample: the interpolation averages the noisy
+    # Stribeck columns) beside the right findings
+    robot = load_robot("ur10e")
+    c, s, o = np.zeros(6), np.zeros(6), np.zeros(6)
+    c[[1, 3]], s[[1, 3]], o[[1, 2]] = [3.0, 1.5], [7.0, 3.0], [0.15, -0.1]
+    effects = validate_effects({"stribeck": {"c": c, "s": s, "v_s": 0.1},
+                                "current_offset": {"offset": o}})
+    noise = preset("realistic", robot.params.gear_ratio).noise
+    rng, rate = np.random.default_rng(2), 500.0
+    t = np.arange(int(20.0 * rate)) / rate
+    recs = []
+    for _ in range(2):
+        q, qd, qdd = indgen.fourier(rng, 15.0)(t)
+        recs.append(arm_recording(robot, t, q, qd, qdd, effects, noise, rng))
+    result = diagnose(robot, from_dataset(dataset_from_recordings(recs, robot="ur10e")))
+    found = {f.effect: f for f in result.findings}
+    assert set(found) == {"stribeck", "current_offset"}, [(f.effect, f.parameters)
+                                                          for f in result.findings]
+    assert found["stribeck"].joints == [1, 3] and found["current_offset"].joints == [1, 2]
