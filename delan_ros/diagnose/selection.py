@@ -151,9 +151,7 @@ class Selector:
                 tvals = np.zeros(6)
                 for n in names:
                     sig_n, t_n = self._own_joints(fit, [n], sse)
-                    if n == "stribeck":  # a Stribeck hump needs breakaway above the Coulomb level
-                        th = fit.theta["stribeck"]
-                        sig_n &= th[:, 1] > th[:, 0]
+                    sig_n &= component(n).shape_ok(fit.theta.get(n))  # a Stribeck hump: s > c
                     parts[n] = joints[n] & sig_n
                     tvals = np.maximum(tvals, np.where(parts[n], t_n, 0.0))
                 if not any(parts[n].any() for n in names):
@@ -253,6 +251,8 @@ class Selector:
                 changed = True
                 order = self._forward(order, banned)
             order, grown = self._regrow(order)
+            if not grown:
+                order, grown = self._regrow_together(order)
             order, dropped = self._backward(order)
             order, pruned = self._prune(order)
             changed |= grown or dropped or pruned
@@ -476,6 +476,47 @@ class Selector:
             order[k] = replace(entry, joints=mask | old)  # pruning removes what is not needed
             changed = True
         return order, changed
+
+    def _regrow_together(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
+        """Per-joint effects that each hide the other on a joint (an offset at standstill and a
+        Stribeck hump in motion: neither alone is significant there) take the joint together:
+        every accepted per-joint effect missing on the joint is refitted there at once, and those
+        whose own term is then significant keep it when the model is significantly better on that
+        joint; returns the order and whether any mask changed."""
+        per = [k for k, entry in enumerate(order) if per_joint(entry.effect)]
+        if len(per) < 2:
+            return order, False
+        sc = self.scorer
+        accepted, full = self._state(order)
+        assert full is not None
+        full_sse = sc.sse(full.pred)
+        for j in range(6):
+            names = [order[k].effect for k in per if not order[k].joints[j]
+                     and not self.excluded(order[k].effect)[j]
+                     and self.identifiable([order[k].effect])[j]]
+            if len(names) < 2:
+                continue
+            joints = {k: np.asarray(v, dtype=bool).copy() for k, v in accepted.items()}
+            for name in names:
+                joints[name][j] = True
+            fit = fit_model(self.ctx, joints, self.split, init=full)
+            sse = sc.sse(fit.pred)
+            gained = []
+            for name in names:
+                off = sc.sse(predict_fit(self.ctx, fit, drop=(name,), joint=j))
+                ok = self._joint_tests(off, sse, self.config.min_size_more)[0][j]
+                ok &= bool(component(name).shape_ok(fit.theta.get(name))[j])
+                if ok:
+                    gained.append(name)
+            only = np.zeros(6, dtype=bool)
+            only[j] = True
+            if len(gained) < 2 or not self.better_sse(full_sse, sse, only)[0]:
+                continue
+            LOG.info("%s: joint %d taken together given the other findings", "+".join(gained), j)
+            order = [replace(entry, joints=np.asarray(entry.joints, dtype=bool) | only)
+                     if entry.effect in gained else entry for entry in order]
+            return order, True
+        return order, False
 
     def _prune(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
         """Per-joint effects keep only the joints they are needed on: a joint goes when the

@@ -47,6 +47,9 @@ class Stribeck(Effect):
         return np.stack([stribeck(qd, ONES, ZEROS, nonlinear), stribeck(qd, ZEROS, ONES, nonlinear)],
                         axis=2)
 
+    def shape_ok(self, theta: np.ndarray) -> np.ndarray:
+        return np.asarray(theta)[:, 1] > np.asarray(theta)[:, 0]  # a hump: breakaway s above c
+
     def report(self, ctx, fit, mask):
         th = fit.theta[self.name]
         return {"c": np.where(mask, th[:, 0], 0.0), "s": np.where(mask, th[:, 1], 0.0),
