@@ -394,12 +394,15 @@ def delta_effects(ctx: Context, fit: Fit) -> dict[str, dict[str, Any]]:
 
 
 def merge_effects(base: Mapping[str, Mapping[str, Any]],
-                  delta: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
+                  delta: Mapping[str, Mapping[str, Any]], *, check: bool = True
+                  ) -> dict[str, dict[str, Any]]:
     """Base model effects extended by fitted changes (as :func:`delta_effects` reports them), by
     each component's ``merge``: friction levels, rotor inertia, offsets and delay add up, payloads
-    combine as rigid bodies, tilts as rotations, drive gains replace the base ones."""
+    combine as rigid bodies, tilts as rotations, drive gains replace the base ones.
+    ``check=False``: fitted changes outside an effect's domain (a negative payload mass) are kept
+    for the plausibility check instead of raising."""
     out: dict[str, dict[str, Any]] = {k: dict(v) for k, v in fx.validate_effects(base).items()}
-    for name, params in fx.validate_effects(delta).items():
+    for name, params in fx.validate_effects(delta, check=check).items():
         merged = component(name).merge(out[name], params) if name in out else dict(params)
         if merged is None:
             out.pop(name, None)

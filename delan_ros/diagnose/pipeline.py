@@ -151,8 +151,11 @@ def _findings(ctx: Context, split: Split, selector: Selector, order: list[Accept
         prefix[name] = mask
         fit = fit_model(ctx, prefix, split, init=full)
         deltas = delta_effects(ctx, fit)
-        effects = merge_effects(ctx.base, deltas)
-        pred = predict_effects(ctx, effects)
+        effects = merge_effects(ctx.base, deltas, check=False)
+        try:
+            pred = predict_effects(ctx, effects)
+        except ValueError:  # a change outside an effect's domain (a negative payload mass):
+            pred = fit.pred  # the fit's own currents; plausibility reports the value
         before, after = nmse(meas, prev_pred[test]), nmse(meas, pred[test])
         findings.append(Finding(
             effect=name, joints=_reported_joints(name, mask, selector, full),
@@ -166,7 +169,7 @@ def _findings(ctx: Context, split: Split, selector: Selector, order: list[Accept
         final = delta_effects(ctx, full)
         for finding in findings:
             finding.parameters = final.get(finding.effect, finding.parameters)
-        effects = merge_effects(ctx.base, {f.effect: f.parameters for f in findings})
+        effects = merge_effects(ctx.base, {f.effect: f.parameters for f in findings}, check=False)
     return findings, effects, prev_pred
 
 

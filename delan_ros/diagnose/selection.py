@@ -37,8 +37,9 @@ class DiagnoseConfig:
         min_rel_gain: smallest held-out loss reduction accepted, relative to the loss before.
         min_confidence: findings below it are left out (listed in the notes).
         min_size: smallest effect reported on a joint: RMS in held-out noise std.
-        min_size_more: smallest term on a further joint of a per-joint effect that is at least
-            ``min_size`` on one of its joints (viscous friction of the wrists beside that of the
+        min_size_more: smallest term on a further joint of a per-joint effect present on every
+            joint of a real arm (its component's ``every_joint``) that is at least ``min_size`` on
+            one of its joints (viscous friction of the wrists beside that of the
             base joints: the effect is there, its size on each joint is what the data say).
         max_findings: most effects accepted.
         block_len: samples per held-out block (None: automatic).
@@ -124,7 +125,8 @@ class Selector:
                 mask, t = self._joint_tests(off, sse)
                 sig[j], tvals[j] = mask[j], t[j]
                 more[j] = self._joint_tests(off, sse, self.config.min_size_more)[0][j]
-            return (more if sig.any() else sig), tvals
+            spread = sig.any() and all(component(n).every_joint for n in names)
+            return (more if spread else sig), tvals
         return self._joint_tests(sc.sse(predict_fit(self.ctx, fit, drop=tuple(names))), sse)
 
     def evaluate(self, name: str, accepted: dict[str, np.ndarray], state: Fit | None,
@@ -504,7 +506,8 @@ class Selector:
             gained = []
             for name in names:
                 off = sc.sse(predict_fit(self.ctx, fit, drop=(name,), joint=j))
-                ok = self._joint_tests(off, sse, self.config.min_size_more)[0][j]
+                size = self.config.min_size_more if component(name).every_joint else None
+                ok = self._joint_tests(off, sse, size)[0][j]
                 ok &= bool(component(name).shape_ok(fit.theta.get(name))[j])
                 if ok:
                     gained.append(name)
@@ -541,7 +544,8 @@ class Selector:
                     off = sc.sse(predict_fit(self.ctx, full, drop=(name,), joint=int(j)))
                     sig[j] = self._joint_tests(off, full_sse)[0][j]
                     more[j] = self._joint_tests(off, full_sse, self.config.min_size_more)[0][j]
-                keep = more if sig.any() else sig  # further joints of an effect that is there
+                # further joints of an effect that is there (and on every joint of a real arm)
+                keep = more if sig.any() and component(name).every_joint else sig
                 gone = np.flatnonzero(mask & ~keep)
                 if gone.size and drop is None:
                     drop = (name, int(gone[0]))

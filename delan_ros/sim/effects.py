@@ -76,8 +76,10 @@ def _param_value(effect: str, spec: ParamSpec, value: Any) -> float | np.ndarray
     return float(arr[0]) if spec.kind == "scalar" else arr
 
 
-def validate_effects(effects: Mapping[str, Mapping[str, Any] | None]) -> dict[str, EffectParams]:
+def validate_effects(effects: Mapping[str, Mapping[str, Any] | None], *, check: bool = True
+                     ) -> dict[str, EffectParams]:
     """Check names and parameters; return them normalised (joint: (6,) arrays, scalar: float).
+    ``check=False`` skips the components' domain checks (fitted values, judged by plausibility).
 
     Raises:
         ValueError: unknown effect or parameter, missing required parameter, wrong size, bad value.
@@ -96,7 +98,8 @@ def validate_effects(effects: Mapping[str, Mapping[str, Any] | None]) -> dict[st
             if spec.name not in params and spec.default is None:
                 raise ValueError(f"effect '{name}': missing parameter '{spec.name}' [{spec.unit}]")
             norm[spec.name] = _param_value(name, spec, params.get(spec.name, spec.default))
-        comp.check(norm)
+        if check:
+            comp.check(norm)
         out[name] = norm
     return out
 

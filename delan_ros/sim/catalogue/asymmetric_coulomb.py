@@ -19,6 +19,7 @@ def asymmetric_coulomb(qd: np.ndarray, tau_rb: np.ndarray, t_dir: np.ndarray,
 
 class AsymmetricCoulomb(Effect):
     name = "asymmetric_coulomb"
+    every_joint = True
     nonnegative = True
     params = (ParamSpec("t_dir", "joint", "N m"), ParamSpec("t_rev", "joint", "N m"))
     friction = True

@@ -86,6 +86,9 @@ class Effect:
             ``search_range`` the interval searched (log grid), ``search_default`` its start,
             ``search_quantum`` a relative step the values are rounded to (columns that are costly
             to build are then reused) or None.
+        every_joint: present on every joint of a real arm (friction, rotor inertia): once found at
+            full size on one joint, further joints need only a smaller term (the diagnosis's
+            ``min_size_more``).
         stateful: its torque depends on the path so far (friction memory): the open-loop
             :meth:`torque` integrates along the rows of ``TermInputs.q`` (sample order), the closed
             loop carries :meth:`start_state` / :meth:`advance` per step and reads the held state.
@@ -108,6 +111,7 @@ class Effect:
     search_default: ClassVar[float] = 0.1
     search_quantum: ClassVar[float | None] = None
     stateful: ClassVar[bool] = False
+    every_joint: ClassVar[bool] = False
     lookalikes: ClassVar[tuple[str, ...]] = ()
     simpler: ClassVar[str | None] = None
     plainer: ClassVar[tuple[str, ...]] = ()

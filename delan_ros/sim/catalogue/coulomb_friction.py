@@ -15,6 +15,7 @@ def coulomb_friction(qd: np.ndarray, c: np.ndarray) -> np.ndarray:
 
 class CoulombFriction(Effect):
     name = "coulomb_friction"
+    every_joint = True
     nonnegative = True
     params = (ParamSpec("c", "joint", "N m"),)
     friction = True

@@ -14,6 +14,7 @@ def rotor_inertia(qdd: np.ndarray, inertia: np.ndarray) -> np.ndarray:
 
 class RotorInertia(Effect):
     name = "rotor_inertia"
+    every_joint = True
     nonnegative = True
     params = (ParamSpec("inertia", "joint", "kg m^2"),)
     lookalikes = ("drive_gain_error", "payload", "time_delay")

@@ -15,6 +15,7 @@ def viscous_friction(qd: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 class ViscousFriction(Effect):
     name = "viscous_friction"
+    every_joint = True
     nonnegative = True
     params = (ParamSpec("b", "joint", "N m s/rad"),)
     friction = True
