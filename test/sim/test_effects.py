@@ -49,12 +49,13 @@ def _rnea(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> 
 def test_catalogue_names_match_contract():
     assert EFFECTS == ("viscous_friction", "coulomb_friction", "asymmetric_coulomb", "stribeck",
                        "rotor_inertia", "payload", "drive_gain_error", "current_offset",
-                       "external_wrench", "time_delay", "gravity_tilt")
+                       "external_wrench", "time_delay", "gravity_tilt", "friction_memory")
     assert set(SPECS) == set(EFFECTS)
     reported = {name: [s.name for s in SPECS[name]] for name in EFFECTS}
     assert reported["stribeck"] == ["c", "s", "v_s"]
     assert reported["gravity_tilt"] == ["angle_rad", "axis"]
     assert reported["external_wrench"] == []
+    assert reported["friction_memory"] == ["c", "x0"]
 
 
 def test_ideal_is_rnea_over_drive_gain_exactly(robot, states):
