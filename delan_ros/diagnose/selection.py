@@ -169,7 +169,8 @@ class Selector:
                 return Candidate(name, fit, mask, sc.loss(sse), sse, valid=False)
         else:
             mask, tvals = self._own_joints(fit, names, sse)
-        valid_form = all(self._beats_counterpart(n, joints, fit, sse) for n in names)
+        valid_form = mask.any() and all(self._beats_counterpart(n, joints, fit, sse, mask)
+                                        for n in names)
         before, after = sc.loss(base_sse), sc.loss(sse)
         total = float(np.sum(before))
         gain = (total - float(np.sum(after))) / excess(total, float(sc.floor @ sc.w2))
@@ -185,15 +186,16 @@ class Selector:
                          parts=parts)
 
     def _beats_counterpart(self, name: str, joints: Mapping[str, np.ndarray], fit: Fit,
-                           sse: np.ndarray) -> bool:
+                           sse: np.ndarray, mask: np.ndarray) -> bool:
         """Whether the fit beats its component's counterpart (the same form without the physics,
         e.g. a delay's mirror image, refitted with its nonlinear parameter held) by the acceptance
-        standard held out; True when the component has none."""
+        standard held out on the joints of ``mask`` (where the candidate acts); True when the
+        component has none."""
         other = component(name).counterpart(fit)
         if other is None:
             return True
         rival = fit_model(self.ctx, {k: joints[k] for k in fit.joints}, self.split, init=other)
-        return self.better_sse(self.scorer.sse(rival.pred), sse)[0]
+        return self.better_sse(self.scorer.sse(rival.pred), sse, mask)[0]
 
     def excluded(self, name: str) -> np.ndarray:
         """Joints (6,) where ``name`` may not be tried (its best fit there was implausible)."""

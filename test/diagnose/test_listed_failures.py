@@ -130,6 +130,9 @@ def test_permuted_joints_are_a_data_problem_not_a_confident_effect(ur10e):
     # Stribeck (v_s 0.18 rad/s) + viscous (UR5, 500 Hz): the v_s grid's best node lay in another
     # basin, and Coulomb + viscous was reported instead
     (40001, "the Stribeck velocity search keeps the second basin"),
+    # a 60 ms delay acting on the shoulder of a UR5 (Fourier, 125 Hz): its mirror image was
+    # judged on the loss of all joints, so the delay did not beat it and viscous friction stood in
+    (70018, "a delay beats its mirror image on the joints it acts on"),
 ])
 def test_combined_effects_found_exactly(seed, why):
     case, result, row = run_case(seed)
