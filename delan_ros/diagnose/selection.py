@@ -37,6 +37,10 @@ class DiagnoseConfig:
         min_rel_gain: smallest held-out loss reduction accepted, relative to the loss before.
         min_confidence: findings below it are left out (listed in the notes).
         min_size: smallest effect reported on a joint: RMS in held-out noise std.
+        min_size_more: smallest term on a further joint of a per-joint effect present on every
+            joint of a real arm (its component's ``every_joint``) that is at least ``min_size`` on
+            one of its joints (viscous friction of the wrists beside that of the
+            base joints: the effect is there, its size on each joint is what the data say).
         max_findings: most effects accepted.
         block_len: samples per held-out block (None: automatic).
         candidates: effects considered (default: the whole catalogue).
@@ -45,6 +49,7 @@ class DiagnoseConfig:
     t_crit: float = 3.0
     min_confidence: float = 0.5
     min_size: float = 0.5
+    min_size_more: float = 0.2
     min_rel_gain: float = 0.01
     max_findings: int = 11
     block_len: int | None = None
@@ -85,9 +90,12 @@ class Selector:
         """Joints whose held-out loss ``after`` is significantly below ``before`` (K, 6 block SSE)."""
         return self._joint_tests(before, after)[0]
 
-    def _joint_tests(self, before: np.ndarray, after: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(significant (6,), evidence t (6,)) per joint."""
+    def _joint_tests(self, before: np.ndarray, after: np.ndarray, size: float | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """(significant (6,), evidence t (6,)) per joint (``size``: the smallest term in noise std
+        RMS, default ``min_size``)."""
         c = self.config
+        size = c.min_size if size is None else size
         mask = np.zeros(6, dtype=bool)
         tvals = np.zeros(6)
         for j in range(6):
@@ -97,7 +105,7 @@ class Selector:
             # at least min_rel_gain of what is above the noise, and min_size^2 of the noise itself
             # (a term of RMS min_size noise std on the joint removes that much)
             tvals[j] = gain_stat(before[:, j], after[:, j])
-            mask[j] = (gain > max(c.min_rel_gain * excess(total, floor), c.min_size ** 2 * floor)
+            mask[j] = (gain > max(c.min_rel_gain * excess(total, floor), size ** 2 * floor)
                        and tvals[j] > c.t_crit)
         return mask, tvals
 
@@ -111,12 +119,14 @@ class Selector:
         """
         sc = self.scorer
         if per_joint(names[0]):
-            sig, tvals = np.zeros(6, dtype=bool), np.zeros(6)
+            sig, more, tvals = np.zeros(6, dtype=bool), np.zeros(6, dtype=bool), np.zeros(6)
             for j in range(6):
                 off = sc.sse(predict_fit(self.ctx, fit, drop=tuple(names), joint=j))
                 mask, t = self._joint_tests(off, sse)
                 sig[j], tvals[j] = mask[j], t[j]
-            return sig, tvals
+                more[j] = self._joint_tests(off, sse, self.config.min_size_more)[0][j]
+            spread = sig.any() and all(component(n).every_joint for n in names)
+            return (more if spread else sig), tvals
         return self._joint_tests(sc.sse(predict_fit(self.ctx, fit, drop=tuple(names))), sse)
 
     def evaluate(self, name: str, accepted: dict[str, np.ndarray], state: Fit | None,
@@ -143,9 +153,7 @@ class Selector:
                 tvals = np.zeros(6)
                 for n in names:
                     sig_n, t_n = self._own_joints(fit, [n], sse)
-                    if n == "stribeck":  # a Stribeck hump needs breakaway above the Coulomb level
-                        th = fit.theta["stribeck"]
-                        sig_n &= th[:, 1] > th[:, 0]
+                    sig_n &= component(n).shape_ok(fit.theta.get(n))  # a Stribeck hump: s > c
                     parts[n] = joints[n] & sig_n
                     tvals = np.maximum(tvals, np.where(parts[n], t_n, 0.0))
                 if not any(parts[n].any() for n in names):
@@ -161,19 +169,33 @@ class Selector:
                 return Candidate(name, fit, mask, sc.loss(sse), sse, valid=False)
         else:
             mask, tvals = self._own_joints(fit, names, sse)
+        valid_form = mask.any() and all(self._beats_counterpart(n, joints, fit, sse, mask)
+                                        for n in names)
         before, after = sc.loss(base_sse), sc.loss(sse)
         total = float(np.sum(before))
         gain = (total - float(np.sum(after))) / excess(total, float(sc.floor @ sc.w2))
         # evidence: the total held-out loss, or the strongest joint the effect acts on
         t = max(gain_stat(before, after), float(np.max(tvals[mask])) if mask.any() else 0.0)
         valid = bool(mask.any() and max(gain, self._local_gain(base_sse, sse, mask)) > c.min_rel_gain
-                     and t > c.t_crit)
+                     and t > c.t_crit and valid_form)
         if name == "payload" and valid:
             mass = delta_effects(self.ctx, fit).get("payload", {}).get("mass", 0.0)
             base_mass = self.ctx.base.get("payload", {}).get("mass", 0.0)
             valid = mass + base_mass >= 0.0
         return Candidate(name, fit, mask, after, sse, valid=valid, gain=gain, t_stat=t,
                          parts=parts)
+
+    def _beats_counterpart(self, name: str, joints: Mapping[str, np.ndarray], fit: Fit,
+                           sse: np.ndarray, mask: np.ndarray) -> bool:
+        """Whether the fit beats its component's counterpart (the same form without the physics,
+        e.g. a delay's mirror image, refitted with its nonlinear parameter held) by the acceptance
+        standard held out on the joints of ``mask`` (where the candidate acts); True when the
+        component has none."""
+        other = component(name).counterpart(fit)
+        if other is None:
+            return True
+        rival = fit_model(self.ctx, {k: joints[k] for k in fit.joints}, self.split, init=other)
+        return self.better_sse(self.scorer.sse(rival.pred), sse, mask)[0]
 
     def excluded(self, name: str) -> np.ndarray:
         """Joints (6,) where ``name`` may not be tried (its best fit there was implausible)."""
@@ -233,6 +255,8 @@ class Selector:
                 changed = True
                 order = self._forward(order, banned)
             order, grown = self._regrow(order)
+            if not grown:
+                order, grown = self._regrow_together(order)
             order, dropped = self._backward(order)
             order, pruned = self._prune(order)
             changed |= grown or dropped or pruned
@@ -458,6 +482,49 @@ class Selector:
             changed = True
         return order, changed
 
+    def _regrow_together(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
+        """Per-joint effects that each hide the other on a joint (an offset at standstill and a
+        Stribeck hump in motion: neither alone is significant there) take the joint together:
+        every accepted per-joint effect missing on the joint is refitted there at once, and those
+        whose own term is then significant keep it when the model is significantly better on that
+        joint; returns the order and whether any mask changed."""
+        per = [k for k, entry in enumerate(order) if per_joint(entry.effect)]
+        if len(per) < 2:
+            return order, False
+        sc = self.scorer
+        accepted, full = self._state(order)
+        if full is None:
+            raise RuntimeError("no fit of the accepted findings")
+        full_sse = sc.sse(full.pred)
+        for j in range(6):
+            names = [order[k].effect for k in per if not order[k].joints[j]
+                     and not self.excluded(order[k].effect)[j]
+                     and self.identifiable([order[k].effect])[j]]
+            if len(names) < 2:
+                continue
+            joints = {k: np.asarray(v, dtype=bool).copy() for k, v in accepted.items()}
+            for name in names:
+                joints[name][j] = True
+            fit = fit_model(self.ctx, joints, self.split, init=full)
+            sse = sc.sse(fit.pred)
+            gained = []
+            for name in names:
+                off = sc.sse(predict_fit(self.ctx, fit, drop=(name,), joint=j))
+                size = self.config.min_size_more if component(name).every_joint else None
+                ok = self._joint_tests(off, sse, size)[0][j]
+                ok &= bool(component(name).shape_ok(fit.theta.get(name))[j])
+                if ok:
+                    gained.append(name)
+            only = np.zeros(6, dtype=bool)
+            only[j] = True
+            if len(gained) < 2 or not self.better_sse(full_sse, sse, only)[0]:
+                continue
+            LOG.info("%s: joint %d taken together given the other findings", "+".join(gained), j)
+            order = [replace(entry, joints=np.asarray(entry.joints, dtype=bool) | only)
+                     if entry.effect in gained else entry for entry in order]
+            return order, True
+        return order, False
+
     def _prune(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
         """Per-joint effects keep only the joints they are needed on: a joint goes when the
         effect's own term there is not significant in the model of all accepted effects (a joint
@@ -471,17 +538,21 @@ class Selector:
                 break
             full_sse = sc.sse(full.pred)
             drop: tuple[str, int] | None = None
-            worst, why = np.inf, ""
+            why = "its term is not significant"
             for name, mask in accepted.items():
                 if not per_joint(name):
                     continue
+                sig = np.zeros(6, dtype=bool)
+                more = np.zeros(6, dtype=bool)
                 for j in np.flatnonzero(mask):
-                    off = predict_fit(self.ctx, full, drop=(name,), joint=int(j))
-                    sig, t = self._joint_tests(sc.sse(off), full_sse)
-                    if not sig[j]:
-                        if -np.inf < worst:
-                            drop, worst, why = (name, int(j)), -np.inf, "its term is not significant"
-                        continue
+                    off = sc.sse(predict_fit(self.ctx, full, drop=(name,), joint=int(j)))
+                    sig[j] = self._joint_tests(off, full_sse)[0][j]
+                    more[j] = self._joint_tests(off, full_sse, self.config.min_size_more)[0][j]
+                # further joints of an effect that is there (and on every joint of a real arm)
+                keep = more if sig.any() and component(name).every_joint else sig
+                gone = np.flatnonzero(mask & ~keep)
+                if gone.size and drop is None:
+                    drop = (name, int(gone[0]))
             if drop is None:
                 break
             name, j = drop

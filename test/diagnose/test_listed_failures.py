@@ -51,13 +51,15 @@ def test_pair_members_keep_their_own_joints():
 
 
 def test_no_spurious_gain_beside_true_effects():
-    # gain error on joint 0 + Stribeck on 0, 3, 5 + 41 ms delay: a -11 % gain on joint 5 (where
-    # only friction acts) or no gain at all came back
+    # gain error + Stribeck on 0, 3, 5 + 39 ms delay: a -11 % gain on joint 5 (where only friction
+    # acts) or no gain at all came back (the case's gain moved from joint 0 to joint 1 when the ptp
+    # family gained dwells: the joints with a large enough current changed)
     case, result, row = run_case(20030)
     found = {f.effect: f for f in result.findings}
-    assert found["drive_gain_error"].joints == case.joints["drive_gain_error"] == [0]
+    assert found["drive_gain_error"].joints == case.joints["drive_gain_error"] == [1]
     gain = found["drive_gain_error"].parameters["gain"]
-    np.testing.assert_allclose(gain[1:], load_robot("ur10e").drive_gain[1:])
+    others = [0, 2, 3, 4, 5]
+    np.testing.assert_allclose(gain[others], load_robot("ur10e").drive_gain[others])
     assert row["right"], row
 
 
@@ -128,6 +130,9 @@ def test_permuted_joints_are_a_data_problem_not_a_confident_effect(ur10e):
     # Stribeck (v_s 0.18 rad/s) + viscous (UR5, 500 Hz): the v_s grid's best node lay in another
     # basin, and Coulomb + viscous was reported instead
     (40001, "the Stribeck velocity search keeps the second basin"),
+    # a 60 ms delay acting on the shoulder of a UR5 (Fourier, 125 Hz): its mirror image was
+    # judged on the loss of all joints, so the delay did not beat it and viscous friction stood in
+    (70018, "a delay beats its mirror image on the joints it acts on"),
 ])
 def test_combined_effects_found_exactly(seed, why):
     case, result, row = run_case(seed)
@@ -168,3 +173,36 @@ def test_look_alike_judged_on_its_own_joint():
     case, result, row = run_case(40113)
     assert row["right"], [(f.effect, f.joints, f.parameters, f.confidence) for f in result.findings]
     assert all(f.confidence >= 0.5 for f in result.findings)
+
+
+# -- joint swaps (issue 23 point 6) ------------------------------------------------------------------
+@pytest.mark.parametrize("joints,what", [((3, 4), "joints"), ((4, 5), "currents"), ((0, 3), "currents")])
+def test_swapped_joints_or_currents_are_a_data_problem(ur10e, joints, what):
+    # joints 3 <-> 4 swapped in every column gave confident findings (viscous b = 9.6 on J4,
+    # confidence 1.00) and no data problem; currents 4 <-> 5 or 0 <-> 3 swapped no data problem
+    effects = {"viscous_friction": {"b": per_joint({0: 3.0, 1: 3.0, 2: 2.0, 3: 1.0, 4: 1.0, 5: 1.0})},
+               "coulomb_friction": {"c": per_joint({0: 5.0, 1: 5.0, 2: 3.0, 3: 1.0, 4: 1.0, 5: 1.0})}}
+    rec = indgen.record("ur10e", effects, 3, rate=100.0, duration=30.0, family="ptp")
+    data = rec.data
+    perm = np.arange(6)
+    perm[list(joints)] = joints[::-1]
+    data.current = data.current[:, perm].copy()
+    if what == "joints":
+        data.q, data.qd, data.qdd = data.q[:, perm].copy(), data.qd[:, perm].copy(), data.qdd[:, perm].copy()
+    result = diagnose(ur10e, data)
+    problems = result.data_problems
+    assert problems and problems[0]["effect"] == "joint_order", problems
+    assert problems[0]["joints"] == sorted(joints) and problems[0]["parameters"]["swapped"] == what
+    assert any(f"joints {min(joints)} and {max(joints)} look swapped" in cause
+               for cause in problems[0]["likely_causes"]), problems[0]["likely_causes"]
+    assert all(f.confidence <= 0.5 for f in result.findings), [(f.effect, f.confidence)
+                                                               for f in result.findings]
+
+
+def test_recorded_order_is_no_data_problem(ur10e):
+    # the same data unswapped: no joint-order problem, the friction found
+    effects = {"coulomb_friction": {"c": per_joint({0: 5.0, 3: 1.0})}}
+    rec = indgen.record("ur10e", effects, 3, rate=100.0, duration=30.0, family="fourier")
+    result = diagnose(ur10e, rec.data)
+    assert not result.data_problems, result.data_problems
+    assert [f.effect for f in result.findings] == ["coulomb_friction"]
