@@ -272,7 +272,7 @@ def _run_calibrate(args: argparse.Namespace) -> int:
                                                                           "transient")}
     print(f"residual spread of {len(args.bags)} recording(s) stored in {path}; z thresholds at "
           f"0.1 false alarms/h: {levels}; sigma floor [N m] "
-          + " ".join(f"{x:.2f}" for x in spread.floor))
+          + " ".join(f"{float(x):.2f}" for x in ([] if spread.floor is None else spread.floor)))
     return 0
 
 

@@ -62,7 +62,7 @@ def bags_robot(paths: Any, given: str | None) -> str:
     if missing:
         raise CommandError(f"{missing[0]} does not record its robot: give --robot "
                            "(e.g. --robot ur10e)")
-    types = sorted(set(recorded.values()))  # type: ignore[arg-type]
+    types = sorted({robot for robot in recorded.values() if robot is not None})
     if len(types) > 1:
         raise CommandError(f"the bags record different robots ({', '.join(types)}): give them "
                            "one at a time")

@@ -183,10 +183,10 @@ def read_bag_chunks(path: str | Path, robot: str | Path | None = None, *, chunk:
                              metadata, frame_ids)
         k = js.n
         if last_stamp is not None:  # samples after the other streams end are trimmed (read_bag)
-            limit = min((int(columns[t].stamps[columns[t].n - 1]) for t in others
-                         if columns[t].n), default=None)
-            if limit is not None:
-                k = int(np.searchsorted(js.stamps[:js.n], limit, side="right"))
+            end: int | None = min((int(columns[t].stamps[columns[t].n - 1]) for t in others
+                                   if columns[t].n), default=None)
+            if end is not None:
+                k = int(np.searchsorted(js.stamps[:js.n], end, side="right"))
         if k or last_stamp is None:
             piece = _piece(columns, js_topic, others, k)
             _check_continues(path, js_topic, piece[js_topic], last_stamp)

@@ -241,9 +241,7 @@ def load_recordings(paths: Sequence[str | Path], robot: str | Path,
                 log.info("%s", report.summary())
         else:
             rec = read_bag(path, robot, topics=topics)
-        warning = check_recording_robot(rec, robot, path)  # raises on a recorded other robot
-        if warning:
-            log.warning("WARNING: %s", warning)
+        check_recording_robot(rec, robot, path)  # raises on another robot (recorded or fitted)
         rec.meta.setdefault("robot", str(robot))
         rec, warning = wrench_in_tool0(rec, frames, topics=topics, robot=robot)
         if warning:

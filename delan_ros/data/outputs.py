@@ -99,7 +99,7 @@ def _alive(pid: int) -> bool:
 
 def remove_stale_temporaries(folder: str | Path) -> list[Path]:
     """Remove the temporaries in ``folder`` whose writing process is gone (killed); returns them."""
-    removed = []
+    removed: list[Path] = []
     try:
         entries = list(os.scandir(folder))
     except OSError:

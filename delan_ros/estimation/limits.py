@@ -53,7 +53,7 @@ class Range:
         """None when ``value`` is in range, else the one-line reason."""
         arr = self.values(value)
         ok = arr is not None and bool(np.all(np.isfinite(arr)))
-        if ok:
+        if ok and arr is not None:
             low_ok = arr > self.low if self.low_open else arr >= self.low
             ok = bool(np.all(low_ok) and np.all(arr <= self.high))
             if self.integer:
@@ -117,5 +117,8 @@ def six(value: Any, name: str) -> tuple[float, ...]:
     reason = RANGES[name].error(name, value)
     if reason:
         raise ValueError(reason)
-    return tuple(float(x) for x in RANGES[name].values(value))
+    values = RANGES[name].values(value)
+    if values is None:
+        raise ValueError(f"{name}: no value")
+    return tuple(float(x) for x in values)
 

@@ -16,6 +16,7 @@ functions as ``delan simulate --effects`` and ``delan diagnose --extends``:
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -42,6 +43,7 @@ class OverlayModel:
         from delan_ros.sim.effects import ACTS_ON, modified_model, validate_effects
 
         self.robot_model = robot_model
+        self.meta: dict[str, Any] = {}  # e.g. the residual spread of `delan calibrate`
         self.robot = robot_model.name
         self.name = name
         self.joint_names = tuple(robot_model.joint_names)

@@ -100,7 +100,7 @@ def gravity_fits(q: np.ndarray, current: np.ndarray, robots: Sequence[str] = KNO
         lift = np.einsum("nij,i->nj", model.jacobian_batch(q)[:, :3, :], -model.gravity_vector)
         unit = lift[:, joints] / gain
         rest = measured - bare
-        if moving:
+        if moving and qd is not None:
             fits.append(_friction_fit(robot, rest, unit, qd[:, joints], scale))
             continue
         mass = float(np.clip(np.sum(rest * unit) / max(float(np.sum(unit * unit)), 1e-12), 0.0,

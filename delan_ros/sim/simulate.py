@@ -90,7 +90,7 @@ class SimConfig:
         validate_effects(self.effects)
 
 
-def _trajectory_dict(traj: PointToPoint | Fourier) -> dict[str, Any]:
+def _trajectory_dict(traj: PointToPoint | RestToRest | Fourier) -> dict[str, Any]:
     if isinstance(traj, PointToPoint):
         return {"kind": "eq23", "q0": traj.q0.tolist(), "qf": traj.qf.tolist(), "duration_s": traj.duration}
     if isinstance(traj, RestToRest):

@@ -134,10 +134,11 @@ class FrictionMemoryTerm:
         ref = data.get("ref")
         if ref is None or float((theta.detach() - ref[0]).abs().max()) > REFRESH:
             t0 = theta.detach().clone()
-            z, w = memory_state(data["dq"].numpy(), self.x0(np, {"fmem_x0_scale": data["x0_scale"],
-                                                                  "fmem_x0_raw": t0.numpy()}),
-                                data["start"].numpy())
-            ref = data["ref"] = (t0, torch.as_tensor(z), torch.as_tensor(w))
+            z_np, w_np = memory_state(data["dq"].numpy(),
+                                      self.x0(np, {"fmem_x0_scale": data["x0_scale"],
+                                                   "fmem_x0_raw": t0.numpy()}),
+                                      data["start"].numpy())
+            ref = data["ref"] = (t0, torch.as_tensor(z_np), torch.as_tensor(w_np))
             data["passes"] = data.get("passes", 0) + 1
         t0, z, w = ref
         if rows is not None:
@@ -181,11 +182,11 @@ class FrictionMemoryTerm:
             c = np.maximum((z * residual).sum(0) / np.maximum((z * z).sum(0), 1e-12), 0.0)
             sse = ((residual - c * z) ** 2).sum(0)
             best = [b if b[0] <= sse[j] else (sse[j], x0, c[j]) for j, b in enumerate(best)]
-        x0 = np.array([b[1] for b in best])
+        x0s = np.array([b[1] for b in best])
         with torch.no_grad():
-            net.fmem_x0_raw.copy_(torch.as_tensor(np.log(x0 / net.fmem_x0_scale.numpy())))
+            net.fmem_x0_raw.copy_(torch.as_tensor(np.log(x0s / net.fmem_x0_scale.numpy())))
         logs = self.set_least_squares(net, np.array([b[2] for b in best]))
-        logs["friction_memory_x0"] = x0.tolist()
+        logs["friction_memory_x0"] = x0s.tolist()
         return logs
 
     def set_least_squares(self, net: Any, x: np.ndarray) -> dict[str, list[float]]:

@@ -47,7 +47,9 @@ class Stribeck(Effect):
         return np.stack([stribeck(qd, ONES, ZEROS, nonlinear), stribeck(qd, ZEROS, ONES, nonlinear)],
                         axis=2)
 
-    def shape_ok(self, theta: np.ndarray) -> np.ndarray:
+    def shape_ok(self, theta: np.ndarray | None) -> np.ndarray:
+        if theta is None:
+            return np.ones(6, dtype=bool)
         return np.asarray(theta)[:, 1] > np.asarray(theta)[:, 0]  # a hump: breakaway s above c
 
     def report(self, ctx, fit, mask):
