@@ -255,7 +255,16 @@ def _run_evaluate(args: argparse.Namespace) -> int:
 
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("calibrate", help="fit a model's contact-free residual spread (collision "
-                       "thresholds from one false-alarm rate) and store it in the model file")
+                       "thresholds from one false-alarm rate) and store it in the model file",
+                       description="Run the estimator with MODEL over contact-free recordings and fit "
+                       "the spread of its collision residual as a function of the state (rest / "
+                       "moving, speed, acceleration, reversals, program starts and stops); the "
+                       "spread is stored in the model file (or overlay), and the estimator then "
+                       "derives its per-sample thresholds from one number, false_alarms_per_hour. "
+                       "`delan train` runs this step on its training data.\n\nexamples:\n"
+                       "  delan calibrate model.pt train/*.mcap\n"
+                       "  delan calibrate unit.yaml run.mcap --out unit_calibrated.yaml",
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("model", type=existing_path, help="model file (.pt) or overlay (.yaml)")
     p.add_argument("bags", nargs="+", type=existing_path,
                    help="contact-free recordings (bags or CSV logs), e.g. the training data")

@@ -79,8 +79,12 @@ def layout() -> dict[str, Any]:
                                     "showFullMessageForDiff": False}
     panels["DiagnosticSummary!diag"] = {"topicToRender": "/diagnostics", "pinnedIds": [],
                                         "hardwareIdFilter": "", "sortByLevel": True}
+    panels["DiagnosticSummary!wrench_status"] = {"topicToRender": T.ESTIMATED_WRENCH_STATUS,
+                                                 "pinnedIds": [], "hardwareIdFilter": "",
+                                                 "sortByLevel": True}  # observable or not
     right = [torques[0], torques[1], "Plot!collision", "Plot!wrench",
-             _split(["RawMessages!events", "DiagnosticSummary!diag"], "row")]
+             _split(["RawMessages!events", "DiagnosticSummary!wrench_status",
+                     "DiagnosticSummary!diag"], "row")]
     tree = _split([_split(inputs + ["Plot!wrench_in"], "column"), _split(currents, "column"),
                    _split(right, "column")], "row")
     panels["Plot!wrench_in"] = _plot("input: F/T sensor wrench [N]", [

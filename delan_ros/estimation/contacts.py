@@ -120,11 +120,14 @@ def score_detection(stamps: np.ndarray, flags: np.ndarray, contacts: list[Contac
 
 
 def score_simulator_folder(folder: str | Path, config: Any, *, min_force: float = 10.0,
-                           max_delay_s: float = 0.03) -> dict[str, Any]:
+                           min_torque: float = 5.0, max_delay_s: float = 0.03) -> dict[str, Any]:
     """Score detection on the bags + truth.json written by ``delan simulate`` (delan_ros/sim).
 
-    Contacts are the truth's force pulses (``starts_s``, ``widths_s``, ``peaks_n``) with a peak of
-    at least ``min_force`` N; weaker pulses are neither required nor counted as false alarms.
+    Contacts are the truth's force pulses (``starts_s``, ``widths_s``, ``peaks_n``, base frame at
+    the flange) with a peak of at least ``min_force`` N that load some joint with at least
+    ``min_torque`` N m (J_v(q)^T F at the pulse's middle: a push along a singular direction makes
+    no joint torque, and no current-based method can see it); the others are neither required nor
+    counted as false alarms (``weak_pulses``).
 
     Args:
         folder: output folder of ``delan simulate``.
@@ -149,13 +152,17 @@ def score_simulator_folder(folder: str | Path, config: Any, *, min_force: float 
     for entry in truth["recordings"]:
         rec = read_bag(folder / entry["file"], robot=robot)
         force = entry.get("force", {})
+        core = EstimatorCore(make_model("nominal", robot), config)
         strong, weak = [], []
         for t0, width, peak in zip(force.get("starts_s", []), force.get("widths_s", []),
                                    force.get("peaks_n", [])):
             start = int(rec.stamps[0] + float(t0) * 1e9)
             c = Contact(start, int(start + float(width) * 1e9), np.asarray(peak, dtype=float))
-            (strong if np.linalg.norm(peak) >= min_force else weak).append(c)
-        core = EstimatorCore(make_model("nominal", robot), config)
+            mid = min(int(np.searchsorted(rec.stamps, (c.start_ns + c.end_ns) // 2)), len(rec) - 1)
+            jv = core.robot.jacobian_batch(rec.q[mid:mid + 1])[0, :3, :]
+            loads = float(np.abs(jv.T @ np.asarray(peak, dtype=float)[:3]).max())
+            (strong if np.linalg.norm(peak) >= min_force and loads >= min_torque
+             else weak).append(c)
         out = core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
         scored = score_detection(rec.stamps, out.collision, strong, max_delay_s=max_delay_s)
         everything = score_detection(rec.stamps, out.collision, strong + weak,

@@ -9,7 +9,7 @@ import pytest
 
 from delan_ros.diagnose import diagnose
 from delan_ros.diagnose.fit import merge_effects
-from delan_ros.diagnose.overlay import load_overlay, write_overlay
+from delan_ros.sim.overlay import load_overlay, write_overlay
 from delan_ros.robot import load_robot
 from delan_ros.sim.catalogue.friction_memory import friction_memory
 from delan_ros.sim.closed_loop import run_closed_loop
