@@ -240,13 +240,16 @@ def test_executable_takes_parameter_changes_over_services(ros) -> None:
 
     repo = Path(__file__).resolve().parents[2]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(repo), os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-m", "delan_ros.nodes.estimator"], env=env,
+    # a node name of its own: the services of an in-process "estimator" an earlier test destroyed
+    # may still be in the graph, and a request sent to them is never answered
+    proc = subprocess.Popen([sys.executable, "-m", "delan_ros.nodes.estimator", "--ros-args", "-r",
+                             "__node:=estimator_param_services"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     node = Node("test_param_client")
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     try:
-        client = AsyncParameterClient(node, "estimator")
+        client = AsyncParameterClient(node, "estimator_param_services")
         assert spin_until(ex, client.services_are_ready, 60.0)
         future = client.set_parameters([Parameter("payload_mass", value=2.5),
                                         Parameter("model", value="x.pt")])
