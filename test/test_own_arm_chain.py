@@ -5,6 +5,8 @@ loopback) -> delan train -> delan replay on a held-out check run and the estimat
 
 from __future__ import annotations
 
+import time
+
 
 import numpy as np
 import pytest
@@ -73,7 +75,14 @@ def test_estimator_node_with_the_model_answers_real_messages(chain) -> None:
                          (T.WRENCH, wrench(s, rec.wrench[k]))]
             play(ex, player, msgs)
             got = player.got[T.PREDICTED_CURRENTS]
-            spin_until(ex, lambda: len(got) >= n - 5, 60.0)
+            seen = {"count": -1, "since": time.monotonic()}
+
+            def finished() -> bool:  # every answer in, or none for 5 s (the node skips a few)
+                if len(got) != seen["count"]:
+                    seen["count"], seen["since"] = len(got), time.monotonic()
+                return len(got) >= n - 5 or time.monotonic() - seen["since"] > 5.0
+
+            spin_until(ex, finished, 60.0)
         finally:
             ex.shutdown()
             node.destroy_node()
