@@ -274,14 +274,11 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
 
 
 def _run_calibrate(args: argparse.Namespace) -> int:
-    from delan_ros.estimation.calibrate import calibrate
+    from delan_ros.estimation.calibrate import calibrate, thresholds_text
 
     path, spread = calibrate(args.model, args.bags, robot=args.robot, out=args.out)
-    levels = {g: round(spread.z_threshold(0.1, "joint", g), 1) for g in ("rest", "moving",
-                                                                          "transient")}
-    print(f"residual spread of {len(args.bags)} recording(s) stored in {path}; z thresholds at "
-          f"0.1 false alarms/h: {levels}; sigma floor [N m] "
-          + " ".join(f"{float(x):.2f}" for x in ([] if spread.floor is None else spread.floor)))
+    print(f"residual spread of {len(args.bags)} recording(s) stored in {path}; "
+          f"{thresholds_text(spread)}")
     return 0
 
 

@@ -134,6 +134,16 @@ def calibrate_after_training(out: Path, bags: Sequence[str | Path], robot: str,
         _, spread = calibrate(out, bags, robot=robot, topics=topics)
     except (ValueError, RuntimeError, FloatingPointError) as error:
         return f"WARNING: residual spread not calibrated ({error}); run `delan calibrate {out} BAGS`"
-    level = spread.z_threshold(0.1, "joint", "moving")
-    return (f"residual spread calibrated on the training data (collision thresholds from "
-            f"false_alarms_per_hour; moving z {level:.1f} at 0.1/h)")
+    return f"residual spread calibrated on the training data; {thresholds_text(spread)}"
+
+
+def thresholds_text(spread: SpreadModel) -> str:
+    """The z thresholds of each regime at the estimator's default ``false_alarms_per_hour`` and
+    the sigma floor: the line `delan calibrate` and `delan train` print."""
+    from delan_ros.estimation.core import EstimatorConfig
+
+    rate = EstimatorConfig.false_alarms_per_hour
+    levels = ", ".join(f"{regime} {spread.z_threshold(rate, 'joint', regime):.1f}"
+                       for regime in ("rest", "moving", "transient"))
+    floor = "" if spread.floor is None else " ".join(f"{float(x):.2f}" for x in spread.floor)
+    return f"z thresholds at {rate:g} false alarms/h: {levels}; sigma floor [N m] {floor}"
