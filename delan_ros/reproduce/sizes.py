@@ -37,6 +37,7 @@ class Sizes:
     batch_size: int = 256
     patience: int = 15
     max_minutes: float = 8.0
+    cap_clock: str = "wall"  # how max_minutes is measured: "wall" or "cpu" (process CPU time)
     hidden: int = 64
     seeds: int = 1
     fig9_repeats: int = 10
@@ -61,7 +62,7 @@ class Sizes:
         return asdict(self)
 
 
-HEADLINE_MINUTES = 2.0  # wall-clock cap per headline cell, so that its 94 cells fit 3 h on 2 cores
+HEADLINE_MINUTES = 2.0  # CPU-time cap per headline cell, so that its 94 cells fit 3 h on 2 idle cores
 FULL = Sizes("full", trajectories=200, test_trajectories=40, duration=8.0, seeds=3)
 # fewer grid points, not too little data: 40 x 6 s per training set (10k samples), so that the models
 # trained from scratch (the paper variant) can learn; about 20 CPU-min, 20 min on 2 cores (docs/reproduce.md)
@@ -87,7 +88,7 @@ CI = Sizes("ci", trajectories=6, test_trajectories=2, duration=3.0, ur10e_hz=50.
 # the cells that carry the paper's claims (Table 2, Fig 7's seven scenarios for six models, Fig 8 at 1x
 # and 20x, Table 4) at the paper's data sizes and training budget; about 3 h on 2 cores (docs/reproduce.md)
 HEADLINE_MODELS = ("ffnn", "delan", "delan-kf", "delan-jf", "delan-mkf", "delan-mjf")
-HEADLINE = replace(FULL, name="headline", seeds=1, factors=(1.0, 20.0), max_minutes=HEADLINE_MINUTES,
+HEADLINE = replace(FULL, name="headline", seeds=1, factors=(1.0, 20.0), max_minutes=HEADLINE_MINUTES, cap_clock="cpu",
                    models={"fig7": HEADLINE_MODELS, "fig8": HEADLINE_MODELS},
                    experiments=("table2", "fig7", "fig8", "table4"))
 SIZES = {s.name: s for s in (QUICK, MEDIUM, FULL, HEADLINE, CI)}

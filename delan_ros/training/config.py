@@ -25,7 +25,8 @@ class TrainConfig:
     prior_steps: int = 1500  # Adam steps fitting the DeLaN heads to the nominal model first
     friction_init: bool = True  # start friction / motor parameters from a least-squares fit
     threads: int = 1  # torch CPU threads (1: fastest on a shared 2-core machine)
-    max_minutes: float = 8.0  # wall-clock cap of the main loop
+    max_minutes: float = 8.0  # cap of the main loop, in minutes of ``cap_clock``
+    cap_clock: str = "wall"  # "wall": wall-clock time; "cpu": this process's CPU time (same epochs on a loaded machine)
     progress: bool = True  # tqdm progress bar
     model_config: ModelConfig = field(default_factory=ModelConfig)
 
@@ -54,3 +55,5 @@ class TrainConfig:
                 raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
         if self.lam < 0:
             raise ValueError(f"lambda must be >= 0, got {self.lam}")
+        if self.cap_clock not in ("wall", "cpu"):
+            raise ValueError(f"cap_clock must be 'wall' or 'cpu', got {self.cap_clock!r}")

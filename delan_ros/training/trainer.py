@@ -456,6 +456,8 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     best, best_state, bad, history = float("inf"), None, 0, []
     best_epoch, stop = -1, "epochs"  # why the loop ended: epochs, patience or time
     t1 = time.perf_counter()
+    clock = time.process_time if config.cap_clock == "cpu" else time.perf_counter
+    c1 = clock()
     seen = 0
     bar = range(config.epochs)
     if config.progress:
@@ -494,8 +496,8 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
             log.info("early stop after epoch %d (best val %.5f)", epoch, best)
             stop = "patience"
             break
-        if time.perf_counter() - t1 > 60 * config.max_minutes:
-            log.warning("stopped at the %.1f min cap after epoch %d", config.max_minutes, epoch)
+        if clock() - c1 > 60 * config.max_minutes:
+            log.warning("stopped at the %.1f min (%s) cap after epoch %d", config.max_minutes, config.cap_clock, epoch)
             stop = "time"
             break
     t_train = time.perf_counter() - t1
@@ -511,7 +513,7 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
                "best_val_loss": best, "epochs": len(history),
                "stop": {"reason": stop, "epoch": len(history), "max_epochs": config.epochs,
                         "best_epoch": best_epoch + 1, "patience": config.patience,
-                        "max_minutes": config.max_minutes},
+                        "max_minutes": config.max_minutes, "cap_clock": config.cap_clock},
                "prior": prior_logs, "friction_init": friction_init, "prior_seconds": t_prior, "train_seconds": t_train,
                "samples_per_second": seen / max(t_train, 1e-9), "model_version": MODEL_VERSION}
     summary = {"sources": list(ds.sources), "samples": len(ds), "train_samples": n_train,

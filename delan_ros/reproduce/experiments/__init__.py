@@ -35,7 +35,7 @@ def train_cell(model: str, variant: str, seed: int, train_data: dict[str, Any],
             "train_data": train_data, "tests": tests,
             "train": {"seed": seed, "epochs": sizes.epochs, "batch_size": sizes.batch_size,
                       "patience": sizes.patience,
-                      "max_minutes": sizes.max_minutes, **train}}
+                      "max_minutes": sizes.max_minutes, "cap_clock": sizes.cap_clock, **train}}
 
 
 def r2_of(result: dict[str, Any] | None, test: str) -> float | None:

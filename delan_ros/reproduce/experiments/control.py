@@ -45,7 +45,7 @@ def tracking_cell(model: str, variant: str, seed: int, sizes: Sizes) -> dict[str
         cell.update(variant=variant, hidden=sizes.hidden,
                     train={"seed": seed, "epochs": sizes.epochs, "batch_size": sizes.batch_size,
                            "patience": sizes.patience,
-                           "max_minutes": sizes.max_minutes})
+                           "max_minutes": sizes.max_minutes, "cap_clock": sizes.cap_clock})
     return cell
 
 
