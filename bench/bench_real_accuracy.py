@@ -38,6 +38,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--without", nargs="*", default=[], metavar="FLAG",
                         help="ModelConfig flags set to False (e.g. friction_memory: the model without the term)")
+    parser.add_argument("--config", nargs="*", default=[], metavar="KEY=NUMBER",
+                        help="numeric ModelConfig values (e.g. potential_scale=0: no network gravity)")
     args = parser.parse_args()
     logging.basicConfig(level=logging.WARNING)
     robot = load_robot("ur10e")
@@ -57,7 +59,8 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     for name in args.models:
         t0 = time.perf_counter()
-        model_config = ModelConfig(**{flag: False for flag in args.without})
+        values = {k: float(v) for k, v in (item.split("=", 1) for item in args.config)}
+        model_config = ModelConfig(**{flag: False for flag in args.without}, **values)
         result = train_model(train, TrainConfig(model=name, seed=args.seed, progress=False,
                                                 model_config=model_config), robot)
         seconds = time.perf_counter() - t0
