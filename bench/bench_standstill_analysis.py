@@ -35,6 +35,7 @@ import numpy as np  # noqa: E402
 from scipy.signal import welch  # noqa: E402
 
 from delan_ros.data.datasets import load_dataset, standard_split  # noqa: E402
+from delan_ros.data.outputs import save_figure  # noqa: E402
 from delan_ros.models.inference import load_model  # noqa: E402
 from delan_ros.models.networks import softplus  # noqa: E402
 from delan_ros.training.evaluation import predict_dataset  # noqa: E402
@@ -71,7 +72,7 @@ def static_poses(model, ds, res, figures: Path) -> dict:
     ax[0].legend(fontsize=7)
     fig.suptitle("Static poses p1-p10: the residual is one holding current per pose, inside the friction band")
     fig.tight_layout()
-    fig.savefig(figures / "standstill_static_poses.png", dpi=80)
+    save_figure(fig, figures / "standstill_static_poses.png", dpi=80)
     plt.close(fig)
     return {"rmse": np.sqrt((res ** 2).mean(0)).tolist(), "rmse_within_pose": within.tolist(),
             "pose_mean_residual": means.tolist(), "coulomb_band": band.tolist(),
@@ -125,7 +126,7 @@ def relaxation(events: list[dict], figures: Path) -> dict:
     fig.suptitle("After a stop (blue: arrived moving +, red: -): the holding current relaxes over 1-3 s, "
                  "by an amount of either sign")
     fig.tight_layout()
-    fig.savefig(figures / "standstill_relaxation.png", dpi=80)
+    save_figure(fig, figures / "standstill_relaxation.png", dpi=80)
     plt.close(fig)
     return out
 
@@ -154,7 +155,7 @@ def direction(data: dict, figures: Path) -> dict:
     ax[0].set_ylabel("standstill residual [A]")
     fig.suptitle("Standstill residual by the direction the joint arrived from (per run)")
     fig.tight_layout()
-    fig.savefig(figures / "standstill_direction.png", dpi=80)
+    save_figure(fig, figures / "standstill_direction.png", dpi=80)
     plt.close(fig)
     return out
 
@@ -181,7 +182,7 @@ def hysteresis(model, ds, res, pred, figures: Path) -> dict:
     ax[0].set_ylabel("current x new direction [A]")
     fig.suptitle("Joint-wise runs: measured (blue) and predicted (orange) current against the travel since each turn")
     fig.tight_layout()
-    fig.savefig(figures / "standstill_hysteresis.png", dpi=80)
+    save_figure(fig, figures / "standstill_hysteresis.png", dpi=80)
     plt.close(fig)
     return out
 
@@ -204,7 +205,7 @@ def spectrum(ds, res, figures: Path) -> dict:
     ax.legend(fontsize=7)
     ax.set_title("Static poses: residual spectrum (pose mean removed)")
     fig.tight_layout()
-    fig.savefig(figures / "standstill_static_spectrum.png", dpi=80)
+    save_figure(fig, figures / "standstill_static_spectrum.png", dpi=80)
     plt.close(fig)
     return out
 
