@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -69,6 +70,21 @@ class Player(Node):
                 return
             time.sleep(0.05)
         raise TimeoutError("estimator / recorder did not subscribe in time")
+
+
+@contextmanager
+def spinning(*nodes: Node) -> Iterator[SingleThreadedExecutor]:
+    """One executor over ``nodes`` (inside the ``ros`` fixture of conftest.py); on leaving it
+    stops and the nodes are destroyed."""
+    ex = SingleThreadedExecutor()
+    for node in nodes:
+        ex.add_node(node)
+    try:
+        yield ex
+    finally:
+        ex.shutdown()
+        for node in nodes:
+            node.destroy_node()
 
 
 def spin_until(executor: MultiThreadedExecutor, done: Callable[[], bool], timeout: float) -> bool:

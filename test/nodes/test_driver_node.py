@@ -35,13 +35,6 @@ RELIABLE = ["-p", "qos_reliability:=reliable", "-p", "qos_depth:=3000"]
 TCP = [0.01, -0.02, 0.15, 0.2, -0.3, 0.9]
 
 
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
 class DriverSide(Node):
     """Plays the UR driver's topics under ``ns`` and listens to the estimator's outputs there."""
 

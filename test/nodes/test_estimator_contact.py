@@ -9,7 +9,6 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Int32  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -19,19 +18,12 @@ from delan_ros.estimation.contacts import synthesize  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.robot.model import load_robot  # noqa: E402
 
-from .rosutil import QOS, Player, joint_state, play, spin_until, stamp_of  # noqa: E402
+from .rosutil import QOS, Player, joint_state, play, spin_until, spinning, stamp_of  # noqa: E402
 
 NAMES = list(load_robot("ur10e").joint_names)
 PARAMS = [Parameter("qos_reliability", value="reliable"), Parameter("qos_depth", value=4000),
           Parameter("use_wrench", value=False),
           Parameter("collision_without_model", value=True)]  # simulated data: nominal is exact
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 @pytest.fixture
@@ -44,17 +36,13 @@ def setup(ros):
     player.create_subscription(DiagnosticArray, T.COLLISION_EVENT, got[T.COLLISION_EVENT].append, QOS)
     mode = {"robot": player.create_publisher(Int32, T.RTDE_ROBOT_MODE, 10),
             "safety": player.create_publisher(Int32, T.RTDE_SAFETY_MODE, 10)}
-    ex = SingleThreadedExecutor()
-    ex.add_node(est)
-    ex.add_node(player)
     pubs = [est.pub_collision, est.pub_wrench, est.pub_event]
-    assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in player.pub.values())
-                      and all(p.get_subscription_count() >= 1 for p in pubs)
-                      and all(p.get_subscription_count() >= 1 for p in mode.values()), 20.0)
-    yield est, player, ex, got, mode
-    ex.shutdown()
-    est.destroy_node()
-    player.destroy_node()
+    with spinning(est, player) as ex:
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1
+                                          for p in player.pub.values())
+                          and all(p.get_subscription_count() >= 1 for p in pubs)
+                          and all(p.get_subscription_count() >= 1 for p in mode.values()), 20.0)
+        yield est, player, ex, got, mode
 
 
 def messages(d, k: int, stamp: int | None = None, names=None, q=None):

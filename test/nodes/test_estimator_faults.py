@@ -28,7 +28,7 @@ from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.nodes.spin import StartError  # noqa: E402
 from delan_ros.robot.model import load_robot  # noqa: E402
 
-from .rosutil import joint_state, spin_until  # noqa: E402
+from .rosutil import joint_state, spin_until, spinning  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 MODEL = REPO / "trained_models" / "ur10e_delan_motor.pt"
@@ -66,13 +66,6 @@ BAD = [
     ("joint_states_topic", 5, "joint_states_topic must be a string"),
     ("tcp_offset", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0], "tcp_offset must be 6 numbers in [-7, 7]"),
 ]
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 @pytest.fixture(scope="module")
@@ -164,20 +157,19 @@ def watched(ros):
     listener.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: got.extend(s for s in m.status if s.name == "delan_ros: estimator"), 10)
-    ex = SingleThreadedExecutor()
-    ex.add_node(listener)
-    assert spin_until(ex, lambda: est.pub_diag.get_subscription_count() >= 1, 20.0)
+    try:
+        with spinning(listener) as ex:  # the estimator is fed by hand (feed), not spun
+            assert spin_until(ex, lambda: est.pub_diag.get_subscription_count() >= 1, 20.0)
 
-    def report() -> DiagnosticStatus:
-        n = len(got)
-        est.publish_diagnostics()
-        assert spin_until(ex, lambda: len(got) > n, 10.0)
-        return got[-1]
+            def report() -> DiagnosticStatus:
+                n = len(got)
+                est.publish_diagnostics()
+                assert spin_until(ex, lambda: len(got) > n, 10.0)
+                return got[-1]
 
-    yield est, report
-    ex.shutdown()
-    listener.destroy_node()
-    est.destroy_node()
+            yield est, report
+    finally:
+        est.destroy_node()
 
 
 def feed(est, d, ks, js_names=NAMES, mc_names=NAMES, js_perm=None, mc_perm=None,

@@ -8,7 +8,6 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from delan_ros import topics as T  # noqa: E402
@@ -18,34 +17,23 @@ from delan_ros.models.inference import NominalModel  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.robot.model import load_robot  # noqa: E402
 
-from .rosutil import Player, arrays, joint_state, play, spin_until, wrench  # noqa: E402
+from .rosutil import Player, arrays, joint_state, play, spin_until, spinning, wrench  # noqa: E402
 
 NAMES = list(load_robot("ur10e").joint_names)
 RELIABLE = [Parameter("qos_reliability", value="reliable"), Parameter("qos_depth", value=2000),
             Parameter("collision_without_model", value=True)]  # simulated data: nominal is exact
 
 
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
 @pytest.fixture
 def setup(ros):
     est = EstimatorNode(parameter_overrides=RELIABLE)
     player = Player()
-    ex = SingleThreadedExecutor()
-    ex.add_node(est)
-    ex.add_node(player)
     pubs = [est.pub_current, est.pub_external, est.pub_residual, est.pub_collision]
-    assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in player.pub.values())
-                      and all(p.get_subscription_count() >= 1 for p in pubs), 20.0)
-    yield est, player, ex
-    ex.shutdown()
-    est.destroy_node()
-    player.destroy_node()
+    with spinning(est, player) as ex:
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1
+                                          for p in player.pub.values())
+                          and all(p.get_subscription_count() >= 1 for p in pubs), 20.0)
+        yield est, player, ex
 
 
 def sample_messages(d, k: int, stamp: int | None = None, reorder: bool = True, with_wrench=True):
@@ -245,22 +233,18 @@ def test_executable_takes_parameter_changes_over_services(ros) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "delan_ros.nodes.estimator", "--ros-args", "-r",
                              "__node:=estimator_param_services"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    node = Node("test_param_client")
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
     try:
-        client = AsyncParameterClient(node, "estimator_param_services")
-        assert spin_until(ex, client.services_are_ready, 60.0)
-        future = client.set_parameters([Parameter("payload_mass", value=2.5),
-                                        Parameter("model", value="x.pt")])
-        assert spin_until(ex, future.done, 20.0)
-        results = future.result().results
-        assert results[0].successful and not results[1].successful
-        future = client.get_parameters(["payload_mass"])
-        assert spin_until(ex, future.done, 20.0)
-        assert future.result().values[0].double_value == 2.5
+        with spinning(Node("test_param_client")) as ex:
+            client = AsyncParameterClient(ex.get_nodes()[0], "estimator_param_services")
+            assert spin_until(ex, client.services_are_ready, 60.0)
+            future = client.set_parameters([Parameter("payload_mass", value=2.5),
+                                            Parameter("model", value="x.pt")])
+            assert spin_until(ex, future.done, 20.0)
+            results = future.result().results
+            assert results[0].successful and not results[1].successful
+            future = client.get_parameters(["payload_mass"])
+            assert spin_until(ex, future.done, 20.0)
+            assert future.result().values[0].double_value == 2.5
     finally:
         proc.terminate()
         proc.communicate(timeout=30)
-        ex.shutdown()
-        node.destroy_node()

@@ -11,12 +11,10 @@ from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def node():
-    rclpy.init()
+def node(ros):
     est = EstimatorNode()
     yield est
     est.destroy_node()
-    rclpy.shutdown()
 
 
 def test_bad_changes_are_refused_with_the_config_error(node) -> None:

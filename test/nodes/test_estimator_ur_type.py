@@ -10,13 +10,6 @@ from rclpy.parameter import Parameter  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
 @pytest.mark.parametrize("params, expected", [
     ({"ur_type": "ur5e"}, "ur5e"),
     ({"robot": "ur3"}, "ur3"),

@@ -11,7 +11,6 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from delan_ros import topics as T  # noqa: E402
@@ -21,12 +20,12 @@ from delan_ros.estimation.core import make_model  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.resources import resource_dir  # noqa: E402
 
-from .rosutil import QOS, Player, joint_state, play, spin_until, stamp_of  # noqa: E402
+from .rosutil import QOS, Player, joint_state, play, spin_until, spinning, stamp_of  # noqa: E402
 
 MODEL = str(resource_dir("trained_models") / "ur10e_delan_motor.pt")
 
 
-def test_wrench_and_its_status_follow_the_detected_push(ur10e_real) -> None:
+def test_wrench_and_its_status_follow_the_detected_push(ros, ur10e_real) -> None:
     rec, _ = import_csv(ur10e_real / "validation_data" / "ur-20_01_17-p5.csv", "ur10e")
     k = slice(0, 500)  # 5 s at 100 Hz
     t = (rec.stamps[k] - rec.stamps[0]) * 1e-9
@@ -35,20 +34,16 @@ def test_wrench_and_its_status_follow_the_detected_push(ur10e_real) -> None:
     robot = make_model(MODEL, "ur10e").robot_model
     current, _, _ = add_push(robot, rec.q[k], rec.current[k], force)
     names = list(rec.joint_names)
-    rclpy.init()
-    try:
-        est = EstimatorNode(parameter_overrides=[
-            Parameter("model", value=MODEL), Parameter("qos_reliability", value="reliable"),
-            Parameter("qos_depth", value=2000)])
-        player = Player()
-        wrenches, status = [], []
-        player.create_subscription(WrenchStamped, T.ESTIMATED_WRENCH, wrenches.append, QOS)
-        player.create_subscription(DiagnosticArray, T.ESTIMATED_WRENCH_STATUS, status.append, QOS)
-        diags: list = []
-        player.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
-        ex = SingleThreadedExecutor()
-        ex.add_node(est)
-        ex.add_node(player)
+    est = EstimatorNode(parameter_overrides=[
+        Parameter("model", value=MODEL), Parameter("qos_reliability", value="reliable"),
+        Parameter("qos_depth", value=2000)])
+    player = Player()
+    wrenches, status = [], []
+    player.create_subscription(WrenchStamped, T.ESTIMATED_WRENCH, wrenches.append, QOS)
+    player.create_subscription(DiagnosticArray, T.ESTIMATED_WRENCH_STATUS, status.append, QOS)
+    diags: list = []
+    player.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
+    with spinning(est, player) as ex:
         assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1
                                           for p in player.pub.values())
                           and est.pub_wrench_status.get_subscription_count() >= 1, 20.0)
@@ -61,11 +56,6 @@ def test_wrench_and_its_status_follow_the_detected_push(ur10e_real) -> None:
         assert spin_until(ex, lambda: len(wrenches) >= n - 1, 30.0), len(wrenches)
         est.publish_diagnostics()
         assert spin_until(ex, lambda: bool(diags), 10.0)
-        ex.shutdown()
-        est.destroy_node()
-        player.destroy_node()
-    finally:
-        rclpy.shutdown()
     f = np.array([[w.wrench.force.x, w.wrench.force.y, w.wrench.force.z] for w in wrenches])
     ws = np.array([stamp_of(w) for w in wrenches])
     ts = (ws - rec.stamps[0]) * 1e-9

@@ -32,15 +32,13 @@ def test_the_committed_layout_is_generated_from_the_topic_source(committed):
         "regenerate: python -m delan_ros.foxglove_layout")
 
 
-def test_its_outputs_are_what_the_estimator_publishes(committed):
-    rclpy.init()
+def test_its_outputs_are_what_the_estimator_publishes(ros, committed):
+    node = EstimatorNode()
     try:
-        node = EstimatorNode()
         published = {name: types for name, types in node.get_publisher_names_and_types_by_node(
             node.get_name(), node.get_namespace())}
-        node.destroy_node()
     finally:
-        rclpy.shutdown()
+        node.destroy_node()
     shown = layout_topics(committed)
     outputs = {t for t in published if t.startswith("/delan/")}
     assert outputs and {t for t in shown if t.startswith("/delan/")} == outputs

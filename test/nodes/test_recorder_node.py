@@ -23,13 +23,6 @@ from .rosutil import Player, joint_state, play, spin_until, wrench  # noqa: E402
 NAMES = list(load_robot("ur10e").joint_names)
 
 
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
 def record(tmp_path, d, n, **params):
     overrides = [Parameter("output_dir", value=str(tmp_path)), Parameter("prefix", value="run")]
     overrides += [Parameter(k, value=v) for k, v in params.items()]
