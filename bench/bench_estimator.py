@@ -97,7 +97,7 @@ def bench_node_inline(n: int) -> dict:
         est.on_joint_state(js)
         est.on_currents(cu)
         t.append(time.perf_counter() - t0)
-    published = est.published
+    published = est.online.published
     est.destroy_node()
     rclpy.shutdown()
     return {"per_sample": pct(t[50:]), "published": published}

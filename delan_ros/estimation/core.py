@@ -31,14 +31,18 @@ from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.model_choice import collision_enabled, model_kind, no_model_warning
 from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver
 from delan_ros.estimation.sync import SyncedSample, SyncPolicy
-from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, tool_jacobian
+from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, observable, tool_jacobian
 from delan_ros.models.inference import DynamicsModel, NominalModel, Prediction
 from delan_ros.models.motor import motor_acceleration
 from delan_ros.robot.model import RobotModel, load_robot
+from delan_ros.robot.params import RobotParams
 
 logger = logging.getLogger(__name__)
 
 EFFORT_KINDS = ("current", "torque")
+RUNTIME = frozenset({"payload_mass", "payload_com", "gravity", "threshold_static",
+                     "threshold_velocity", "threshold_acceleration", "observer_gain", "effort_is",
+                     "release_ratio", "release_s"})  # what reconfigure changes without a restart
 Warn = Callable[[str], None]
 
 
@@ -175,8 +179,18 @@ class BatchOutput:
     residual_sigma: np.ndarray | None = None  # (N, 6) contact-free residual spread [N m]
 
 
+@dataclass(frozen=True)
+class Reconfigured:
+    """The answer of :meth:`EstimatorCore.reconfigure`: accepted (then ``config`` is the new one)
+    or refused with the reason (every bad name or value)."""
+
+    accepted: bool
+    reason: str = ""
+    config: EstimatorConfig | None = None
+
+
 def make_model(model: str | Path | DynamicsModel | None,
-               robot: str | Path | None = "ur10e") -> DynamicsModel:
+               robot: RobotParams | str | Path | None = "ur10e") -> DynamicsModel:
     """A model object: a loaded file (checked against ``robot`` unless None), the nominal model
     (``None``/``""``/``"nominal"``, of ``robot``, default ur10e) or the object as given."""
     if model is None or (isinstance(model, str) and model in ("", "nominal")):
@@ -184,7 +198,8 @@ def make_model(model: str | Path | DynamicsModel | None,
     if isinstance(model, (str, Path)):
         from delan_ros.models.inference import load_model
 
-        return load_model(model, robot=None if robot is None else str(robot))
+        return load_model(model, robot=robot if robot is None or isinstance(robot, RobotParams)
+                          else str(robot))
     return model
 
 
@@ -359,11 +374,75 @@ class EstimatorCore:
         return H, Hdot, c, g, fr
 
     def status(self) -> CoreStatus:
-        """The core's health for /diagnostics (estimation/health.py turns it into a verdict)."""
+        """The core's health and state for /diagnostics (estimation/health.py judges it)."""
         warnings = tuple(w for w in (self.effort_warning, self.labels.warning, self.model_warning)
                          if w)
+        cfg = self.config
+        detection = ("off" if not self.collision_enabled else "on" if self.labels.warning is None
+                     else "paused: currents look mislabelled")
+        thresholds = (f"calibrated (false_alarms_per_hour {cfg.false_alarms_per_hour:g}, "
+                      f"{cfg.contact_statistic})" if self.contact is not None else "static (params)")
+        events = self.detector.events
         return CoreStatus(samples=self.samples, faults=self.faults, fault=self._fault,
-                          last_fault=self._last_fault, refused=self.refused, warnings=warnings)
+                          last_fault=self._last_fault, refused=self.refused, warnings=warnings,
+                          payload_mass=float(self.adjust.payload_mass),
+                          collision=bool(self.detector.active), collision_detection=detection,
+                          collision_thresholds=thresholds,
+                          wrench_jacobian=self.wrench.source_name,
+                          wrench_std_source=self.wrench_sigma_source,
+                          wrench_std=tuple(float(x) for x in self.wrench.last_std),
+                          wrench_bias=tuple(float(x) for x in self.wrench.bias),
+                          last_event=events[-1] if events else None)
+
+    @property
+    def qdd_delay_s(self) -> float:
+        """The causal acceleration filter's delay [s]."""
+        return float(self.accel.delay_s)
+
+    @property
+    def wrench_gated(self) -> bool:
+        """Calibrated model with ``wrench_gate``: the wrench is published only during a contact."""
+        return self.contact is not None and self.config.wrench_gate
+
+    def wrench_observable(self, std: np.ndarray) -> np.ndarray:
+        """Per wrench axis: True where ``std`` stays below ``wrench_max_std``."""
+        return observable(std, self.wrench.config)
+
+    def flange_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """tool0 position (3,) [m] and rotation (3, 3) in the base frame at ``q``."""
+        return self.robot.fk(q)
+
+    def zero_wrench(self) -> np.ndarray:
+        """The recent wrench estimate becomes its bias (ValueError when there is none yet)."""
+        return self.wrench.zero()
+
+    def reconfigure(self, changes: Mapping[str, Any], apply: bool = True) -> Reconfigured:
+        """Change runtime parameters (names of :data:`RUNTIME`, EstimatorConfig's checks), without
+        a restart; ``apply=False`` only judges them. Refused: nothing changes."""
+        late = [name for name in changes if name not in RUNTIME]
+        if late:
+            return Reconfigured(False, f"'{late[0]}' is read at start-up; restart the node")
+        try:
+            cfg = replace(self.config, **changes)
+        except (TypeError, ValueError) as error:
+            return Reconfigured(False, str(error))
+        if not apply:
+            return Reconfigured(True, config=cfg)
+        if changes.keys() & {"payload_mass", "payload_com"}:
+            self.set_payload(cfg.payload_mass, np.array(cfg.payload_com))
+        if "gravity" in changes:
+            self.set_gravity(np.array(cfg.gravity))
+        if changes.keys() & {"threshold_static", "threshold_velocity", "threshold_acceleration"}:
+            self.set_thresholds(np.array(cfg.threshold_static), np.array(cfg.threshold_velocity),
+                                np.array(cfg.threshold_acceleration))
+        if "observer_gain" in changes:
+            self.set_observer_gain(np.array(cfg.observer_gain))
+        if changes.keys() & {"release_ratio", "release_s"}:
+            self.set_release(cfg.release_ratio, cfg.release_s)
+        if "effort_is" in changes:
+            self.set_effort_is(cfg.effort_is)
+        self.config = cfg
+        return Reconfigured(True, config=cfg)
 
     def _fail(self, what: str, stamp_ns: int) -> None:
         """A non-finite value reached the state: restart it all (the next finite sample starts

@@ -10,9 +10,13 @@ currents, the bare nominal model); ``ok`` otherwise. The message always gives co
 
 from __future__ import annotations
 
-from collections import Counter
+import re
+import time
+from collections import Counter, deque
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import Callable, Iterator, Mapping
+
+from delan_ros.estimation.observer import CollisionEvent
 
 LEVELS = ("ok", "warn", "error")
 
@@ -28,6 +32,13 @@ class CoreStatus:
         last_fault: reason of the last fault (kept after recovery).
         refused: samples the core refused (non-finite input) so far.
         warnings: standing warnings (efforts of the other kind, mislabelled currents, no model).
+        payload_mass: the payload in use [kg].
+        collision: a collision event is open.
+        collision_detection: ``on``, ``off`` (no identified model) or ``paused: ...``.
+        collision_thresholds: where the thresholds come from (calibrated / static).
+        wrench_jacobian, wrench_std_source: where the wrench's Jacobian and its std come from.
+        wrench_std, wrench_bias: the last per-axis std and the zeroed bias (6-D wrench) [N, N m].
+        last_event: the last collision event (onset, peak, joints), None before the first.
     """
 
     samples: int = 0
@@ -36,6 +47,15 @@ class CoreStatus:
     last_fault: str | None = None
     refused: int = 0
     warnings: tuple[str, ...] = ()
+    payload_mass: float = 0.0
+    collision: bool = False
+    collision_detection: str = "on"
+    collision_thresholds: str = ""
+    wrench_jacobian: str = ""
+    wrench_std_source: str = ""
+    wrench_std: tuple[float, ...] = ()
+    wrench_bias: tuple[float, ...] = ()
+    last_event: CollisionEvent | None = None
 
 
 @dataclass(frozen=True)
@@ -50,14 +70,14 @@ class Health:
 class HealthMonitor:
     """Counts refused inputs by reason and judges each report period (see the module docstring)."""
 
-    def __init__(self) -> None:
+    def __init__(self, fatal: str | None = None) -> None:
         self.refused: Counter[str] = Counter()  # reason key -> count, since start
         self.reasons: dict[str, str] = {}  # reason key -> the last message of that kind
         self._seen: Counter[str] = Counter()  # counts at the last report
         self._faults_seen = 0
         self._in_fault = False  # the last report was in a fault
         self._samples_seen = 0
-        self.fatal: str | None = None  # nothing can be estimated (unusable model)
+        self.fatal = fatal  # nothing can be estimated (unusable model): its reason
 
     def refuse(self, key: str, message: str) -> None:
         """One input refused for reason ``key`` (e.g. ``joint_states``), ``message`` says why."""
@@ -97,3 +117,38 @@ class HealthMonitor:
                   "refused_by_reason": str(dict(totals)), "faults": str(core.faults),
                   "last_fault": core.last_fault or "", "outputs_in_period": str(produced)}
         return Health(level, "; ".join(errors + warnings) or "running", values)
+
+
+class WarningLog:
+    """The estimator's recent warnings (the last ``keep``) and their throttling: ``warn`` passes a
+    message on to ``emit`` at most once per ``period_s`` for each kind (numbers ignored),
+    ``notice`` every time."""
+
+    def __init__(self, emit: Callable[[str], None], period_s: float = 2.0, keep: int = 200,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.emit = emit
+        self.period_s = float(period_s)
+        self.clock = clock
+        self.recent: deque[str] = deque(maxlen=keep)
+        self.last_emitted: dict[str, float] = {}  # kind (numbers as #) -> clock when emitted
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.recent)
+
+    def warn(self, message: str) -> None:
+        """Keep the message; emit it unless one of its kind was emitted within ``period_s``."""
+        self.recent.append(message)
+        kind = re.sub(r"[-0-9.e]+", "#", message)
+        now = self.clock()
+        if now - self.last_emitted.get(kind, -1e9) >= self.period_s:
+            self.last_emitted[kind] = now
+            self.emit(message)
+
+    def keep(self, message: str) -> None:
+        """Keep the message without emitting it (the caller logs it at its own level)."""
+        self.recent.append(message)
+
+    def notice(self, message: str) -> None:
+        """Keep and emit the message (resets, gate changes: each once, with its reason)."""
+        self.recent.append(message)
+        self.emit(message)

@@ -12,17 +12,19 @@ from pathlib import Path
 
 from delan_ros.models.nominal import NominalModel, nominal_terms
 from delan_ros.models.prediction import DynamicsModel, Prediction, as_batch
+from delan_ros.robot.params import RobotParams
 
 __all__ = ["DynamicsModel", "NominalModel", "Prediction", "as_batch", "load_model", "nominal_terms"]
 
 
-def load_model(path: str | Path, robot: str | None = None) -> DynamicsModel:
+def load_model(path: str | Path, robot: RobotParams | str | None = None) -> DynamicsModel:
     """Load a trained model file (``delan train``) or an overlay as a :class:`DynamicsModel`.
 
     Args:
         path: model file (.pt) written by ``delan train``, or a ``delan diagnose --write-overlay``
             YAML file (nominal + identified effects: :mod:`delan_ros.models.overlay_model`).
-        robot: expected robot name; a model trained for another robot is a ValueError.
+        robot: expected robot (its params, resolved once at the edge, or its name); a model
+            trained for another robot is a ValueError.
     Returns:
         A model with ``predict`` running without autograd.
     """

@@ -13,7 +13,7 @@ from delan_ros.models.registry import MODEL_VERSION, get_spec
 from delan_ros.models.trained import TrainedModel
 from delan_ros.models.zoo import ModelConfig, Normalisation, ZooModel
 from delan_ros.robot.model import RobotModel
-from delan_ros.robot.params import load_robot_params, params_from_dict
+from delan_ros.robot.params import RobotParams, load_robot_params, params_from_dict
 
 FORMAT = "delan_ros.model"
 
@@ -94,14 +94,16 @@ def non_finite(raw: dict[str, Any]) -> str | None:
     return None
 
 
-def _robot_name(robot: str | Path) -> str:
+def _robot_name(robot: RobotParams | str | Path) -> str:
+    if isinstance(robot, RobotParams):
+        return robot.name
     text = str(robot)
     if text.endswith((".yaml", ".yml")):
         return load_robot_params(robot).name
     return text
 
 
-def load_checkpoint_model(path: str | Path, robot: str | Path | None = None,
+def load_checkpoint_model(path: str | Path, robot: RobotParams | str | Path | None = None,
                           joint_names: Sequence[str] | None = None) -> TrainedModel:
     """Rebuild a :class:`TrainedModel` from a model file.
 

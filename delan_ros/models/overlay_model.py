@@ -23,6 +23,7 @@ import numpy as np
 from delan_ros.models.nominal import nominal_terms
 from delan_ros.models.prediction import Prediction, as_batch
 from delan_ros.robot.model import RobotModel, load_robot
+from delan_ros.robot.params import RobotParams
 from delan_ros.sim.overlay import read_overlay
 
 OVERLAY_SUFFIXES = (".yaml", ".yml")
@@ -85,16 +86,17 @@ class OverlayModel:
                           tau_external=tau_external, H=H, Hdot=nom["Hdot"], c=c, g=g)
 
 
-def load_overlay_model(path: str | Path, robot: str | None = None) -> OverlayModel:
+def load_overlay_model(path: str | Path, robot: RobotParams | str | None = None) -> OverlayModel:
     """An overlay file as a model; ``robot`` (if given) must be the overlay's robot.
 
     Raises:
         ValueError: not an overlay, another robot, bad effects (naming the file).
     """
-    overlay = read_overlay(path, robot)
+    overlay = read_overlay(path, robot.name if isinstance(robot, RobotParams) else robot)
     if overlay.robot is None and robot is None:
         raise ValueError(f"{path}: overlay names no robot; give the robot")
-    model = OverlayModel(load_robot(str(robot if robot is not None else overlay.robot)), overlay.effects,
+    arm = robot if isinstance(robot, RobotParams) else str(robot if robot is not None else overlay.robot)
+    model = OverlayModel(load_robot(arm), overlay.effects,
                          name=str(path))
     model.meta = {"residual_spread": overlay.residual_spread}  # delan calibrate
     return model

@@ -173,8 +173,9 @@ class RtdeBridgeNode(Node):
     def write_gap(self, gap: Gap) -> None:
         """Publish the gap marker and log it (never silent)."""
         self.pub_lost.publish(Int32(data=int(gap.lost)))
+        st = self.bridge.stats  # the bridge's counters (a status value)
         self.get_logger().warning(f"RTDE gap: {gap.lost} controller cycle(s) lost ({gap.reason}); "
-                                  f"{self.bridge.stats.lost} in all", throttle_duration_sec=1.0)
+                                  f"{st.lost} in all", throttle_duration_sec=1.0)
 
     # -- diagnostics ----------------------------------------------------------------------------
     def _diagnostics(self) -> None:

@@ -86,7 +86,7 @@ def _play(ex, side, samples, est) -> None:
     for k, messages in enumerate(samples):
         for key, msg in messages:
             side.pub[key].publish(msg)
-        spin_until(ex, lambda: est.sync.stats.received["currents"] > k, 2.0)
+        spin_until(ex, lambda: est.online.sync.stats.received["currents"] > k, 2.0)
 
 
 def test_namespaced_driver_with_tf_prefix_is_answered_under_the_namespace(ros) -> None:
@@ -119,7 +119,7 @@ def test_namespaced_driver_with_tf_prefix_is_answered_under_the_namespace(ros) -
         values = np.array([list(m.effort) for m in got])
         np.testing.assert_allclose(values, [ref[stamp_of(m)] for m in got], atol=1e-9)
         assert len(side.got["delan/collision"]) >= 0.95 * n
-        assert est.bad_messages == 0 and est.core.collision_enabled
+        assert est.online.bad_messages == 0 and est.core.collision_enabled
     finally:
         _stop(est, side, ex)
 
@@ -149,7 +149,7 @@ def test_wrench_frame_id_is_honoured(ros) -> None:
         np.testing.assert_allclose(values[:n - 20], ref.predicted_current[:n - 20], atol=1e-9)
         without = make_model(None, "ur10e").predict(d.q[-20:], d.qd[-20:], ref.qdd[-20:]).current
         np.testing.assert_allclose(values[n - 20:], without, atol=1e-9)  # no wrench: dropped
-        assert est.bad_messages == 20
+        assert est.online.bad_messages == 20
         assert any("unknown frame 'camera_link'" in w for w in est.warnings)
     finally:
         _stop(est, side, ex)
@@ -173,9 +173,9 @@ def test_tcp_offset_from_the_drivers_tcp_pose(ros) -> None:
     pin.framesForwardKinematics(model, data, q)
     est = EstimatorNode(cli_args=["--ros-args", "-p", "tf_prefix:=ur_"])
     try:
-        assert est.frames.tcp_offset is None
+        assert est.online.frames.tcp_offset is None
         est.on_wrench(_wrench(1_000_000_000, np.ones(6), "ur_tool0_controller"))
-        assert est.bad_messages == 1 and any("no TCP offset" in w for w in est.warnings)
+        assert est.online.bad_messages == 1 and any("no TCP offset" in w for w in est.warnings)
         est.on_joint_state(joint_state(1_000_000_000, UR, q, np.zeros(6)))
         pose = PoseStamped()
         pose.header.stamp.sec = 1
@@ -183,7 +183,7 @@ def test_tcp_offset_from_the_drivers_tcp_pose(ros) -> None:
         o = pose.pose.orientation
         o.x, o.y, o.z, o.w = pin.Quaternion(data.oMf[tcp].rotation).coeffs()
         est.on_tcp_pose(pose)
-        np.testing.assert_allclose(est.frames.tcp_offset, TCP, atol=1e-9)
+        np.testing.assert_allclose(est.online.frames.tcp_offset, TCP, atol=1e-9)
     finally:
         est.destroy_node()
 
@@ -196,9 +196,9 @@ def test_wrench_frame_takes_the_prefix_found_on_the_joint_names(ros) -> None:
         est.on_joint_state(joint_state(1_000_000_000, UR, np.array([0.4, -1.1, 1.3, -0.7, 1.1, 0.2]),
                                        np.zeros(6)))
         est.on_wrench(_wrench(1_000_000_000, np.ones(6), "ur_tool0"))
-        assert est.bad_messages == 0, est.warnings
+        assert est.online.bad_messages == 0, est.warnings
         est.on_wrench(_wrench(1_001_000_000, np.ones(6), "camera_ur_tool0"))
-        assert est.bad_messages == 1
+        assert est.online.bad_messages == 1
     finally:
         est.destroy_node()
 
@@ -270,7 +270,7 @@ def test_users_params_file_wins_over_the_launch_defaults(ros, tmp_path) -> None:
                                        str(second)])
         try:
             assert node.model_name == str(MODEL) and node.params["effort_is"] == effort
-            assert node.order.tf_prefix == "ur_"
+            assert node.online.order.tf_prefix == "ur_"
         finally:
             node.destroy_node()
 

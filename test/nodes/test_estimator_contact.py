@@ -80,19 +80,19 @@ def test_gaps_outliers_resets_and_a_permutation_raise_no_event(setup) -> None:
             msgs += messages(d, k)
     msgs += [m for k in range(200) for m in messages(d, k)]  # the bag loops
     play(ex, player, msgs)
-    assert spin_until(ex, lambda: est.sync.stats.resets >= 1 and est.published >= n - 30, 60.0), \
-        (est.published, est.sync.stats)
-    assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= est.published, 20.0)
+    assert spin_until(ex, lambda: est.online.sync.stats.resets >= 1 and est.online.published >= n - 30, 60.0), \
+        (est.online.published, est.online.sync.stats)
+    assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= est.online.published, 20.0)
     flags = [m.data for m in player.got[T.COLLISION]]
     assert not any(flags) and not got[T.COLLISION_EVENT] and not est.core.detector.events
     text = "\n".join(est.warnings)
     for needle in ("joint position out of the robot's range", "header.stamp not set",
                    "jumped ahead", "permutation", "refused", "went back"):
         assert needle in text, needle
-    assert est.bad_messages == bad
-    assert est.sync.stats.dropped.get("zero_stamp") == 1
-    assert est.sync.stats.dropped.get("stamp_jump") == 1
-    assert est.sync.stats.resets == 1
+    assert est.online.bad_messages == bad
+    assert est.online.sync.stats.dropped.get("zero_stamp") == 1
+    assert est.online.sync.stats.dropped.get("stamp_jump") == 1
+    assert est.online.sync.stats.resets == 1
 
 
 def test_events_are_stamped_gated_and_the_wrench_is_published_and_zeroed(setup) -> None:
@@ -130,9 +130,9 @@ def test_events_are_stamped_gated_and_the_wrench_is_published_and_zeroed(setup) 
     # protective stop: the second contact raises no event; the gate state is on /diagnostics
     mode["robot"].publish(Int32(data=7))
     mode["safety"].publish(Int32(data=3))
-    assert spin_until(ex, lambda: not est.gate.open, 10.0)
+    assert spin_until(ex, lambda: not est.online.gate.open, 10.0)
     play(ex, player, [m for k in range(n // 2, n) for m in messages(d, k)])
-    assert spin_until(ex, lambda: est.published >= n - 1, 30.0)
+    assert spin_until(ex, lambda: est.online.published >= n - 1, 30.0)
     assert len(got[T.COLLISION_EVENT]) == 2
     diags = []
     sub = player.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)

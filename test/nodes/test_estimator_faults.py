@@ -207,11 +207,11 @@ def test_diagnostics_error_while_samples_have_no_current(watched) -> None:
     est, report = watched
     d = synthesize(load_robot("ur10e"), 1.5, seed=42)
     feed(est, d, range(600), currents=False)  # joint states without effort, no /motor_currents
-    est._emit(est.sync.flush(), time.perf_counter())  # the last ones (end of the stream)
+    est.online.flush()  # the last ones (end of the stream)
     status = report()
     assert status.level == DiagnosticStatus.ERROR, status.message
     assert "600 refused (missing_current" in status.message, status.message
-    assert est.published == 0
+    assert est.online.published == 0
 
 
 def test_diagnostics_warn_on_currents_mislabelled_from_the_start(watched) -> None:
@@ -284,12 +284,12 @@ def test_non_finite_model_output_releases_the_flag_reports_error_and_recovers(ro
         onset = int(np.searchsorted(d.stamps, d.contacts[0].start_ns))
         feed(est, d, range(onset + 50))  # into the contact
         assert spin_until(ex, lambda: len(flags) >= onset + 40, 10.0)
-        assert flags[-1] is True and est._event_open
+        assert flags[-1] is True and est.online.event_open
         poisoned.on = True
         feed(est, d, range(onset + 50, onset + 100))
         assert spin_until(ex, lambda: not flags[-1], 10.0)  # released, no output for 50 samples
         n_out = len(residuals)
-        assert not est._event_open and not est.core.detector.active
+        assert not est.online.event_open and not est.core.detector.active
         status = report()
         assert status.level == DiagnosticStatus.ERROR, status.message
         assert "non-finite estimator state (observer terms" in status.message

@@ -69,8 +69,8 @@ def test_every_sample_gives_four_outputs_with_its_stamp(setup) -> None:
     flags = np.array([m.data for m in player.got[T.COLLISION]])
     np.testing.assert_array_equal(flags, ref.collision)
     assert flags.any() and not flags[:50].any()  # the 150 N contact was flagged, free motion not
-    assert est.sync.stats.dropped_total == 0 and est.sync.stats.without_wrench == 0
-    lat = est.latency_stats()
+    assert est.online.sync.stats.dropped_total == 0 and est.online.sync.stats.without_wrench == 0
+    lat = est.online.latency_stats()
     assert lat["p50"] < 0.05
     diags = []
     sub = player.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
@@ -103,7 +103,7 @@ def test_bad_input_is_skipped_with_warnings_and_the_node_keeps_running(setup) ->
     play(ex, player, msgs)
     first = len(expected)
     assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= first, 30.0), \
-        (len(player.got[T.COLLISION]), first, est.sync.stats)
+        (len(player.got[T.COLLISION]), first, est.online.sync.stats)
     # the bag loops: stamps go back to the start (a sample of the old pass whose current arrives
     # after the first joint state of the new pass is dropped and counted; see docs/estimation.md)
     msgs = []
@@ -113,12 +113,12 @@ def test_bad_input_is_skipped_with_warnings_and_the_node_keeps_running(setup) ->
     play(ex, player, msgs)
     n = len(expected)
     assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= n, 30.0), \
-        (len(player.got[T.COLLISION]), n, est.sync.stats)
+        (len(player.got[T.COLLISION]), n, est.online.sync.stats)
     stamps, values = arrays(player.got[T.COLLISION_RESIDUAL])
     np.testing.assert_array_equal(stamps, expected)
     assert np.all(np.isfinite(values))
-    assert est.bad_messages == 3
-    assert est.sync.stats.resets == 1
+    assert est.online.bad_messages == 3
+    assert est.online.sync.stats.resets == 1
     text = "\n".join(est.warnings)
     for needle in ("NaN", "lacks joints", "4 values for 6 joint names", "wrench topic silent",
                    "went back"):
@@ -194,7 +194,7 @@ def test_the_robot_comes_from_the_model_and_a_mismatch_is_refused(setup, ur5_mod
             right.on_joint_state(joint_state(s, NAMES, d.q[k], d.qd[k]))
             right.on_currents(joint_state(s, NAMES, effort=d.current[k]))
         # latency_samples 1: the last sample waits for a successor (or the end of the stream)
-        assert right.published == d.stamps.shape[0] - right.config.latency_samples
+        assert right.online.published == d.stamps.shape[0] - right.core.config.latency_samples
         assert np.all(np.isfinite(right.core.observer.residual))
     finally:
         right.destroy_node()

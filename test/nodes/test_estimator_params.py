@@ -24,7 +24,7 @@ def test_bad_changes_are_refused_with_the_config_error(node) -> None:
     assert not result.successful
     for name in ("release_ratio", "release_s", "payload_mass"):  # every bad field, one reason
         assert name in result.reason, result.reason
-    assert node.get_parameter("release_ratio").value == 0.5 and node.config.release_ratio == 0.5
+    assert node.get_parameter("release_ratio").value == 0.5 and node.core.config.release_ratio == 0.5
     assert node.core.detector.release_ratio == 0.5 and node.core.adjust.payload_mass == 0.0
     for name, value in (("observer_gain", [0.0] * 6), ("gravity", [0.0, float("nan"), 1.0]),
                         ("threshold_velocity", [1.0, 2.0]), ("effort_is", "volts")):
@@ -39,10 +39,10 @@ def test_good_changes_reach_the_config_and_the_core(node) -> None:
                                    Parameter("payload_mass", value=1.5),
                                    Parameter("payload_com", value=[0.0, 0.0, 0.1])])
     assert all(r.successful for r in results)
-    assert node.config.release_ratio == node.core.config.release_ratio == 0.25
+    assert node.core.config.release_ratio == 0.25 and node.get_parameter("release_ratio").value == 0.25
     assert node.core.detector.release_ratio == 0.25
-    assert node.config.payload_mass == 1.5 and node.core.adjust.payload_mass == 1.5
-    assert node.config.payload_com == (0.0, 0.0, 0.1)
+    assert node.core.config.payload_mass == 1.5 and node.core.adjust.payload_mass == 1.5
+    assert node.core.config.payload_com == (0.0, 0.0, 0.1)
     result = node.set_parameters([Parameter("release_s", value=-0.1)])[0]  # judged on the new config
     assert not result.successful and "release_s" in result.reason
-    assert node.config.release_ratio == 0.25 and node.config.release_s == 0.05
+    assert node.core.config.release_ratio == 0.25 and node.core.config.release_s == 0.05

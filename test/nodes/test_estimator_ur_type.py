@@ -19,6 +19,6 @@ def test_ur_type_selects_the_robot(ros, params, expected):
     node = EstimatorNode(parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     try:
         assert node.core.model.robot == expected
-        assert node.core.joint_names == tuple(node.names)
+        assert node.core.joint_names == tuple(node.online.names)
     finally:
         node.destroy_node()
