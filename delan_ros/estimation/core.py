@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -26,7 +26,7 @@ from delan_ros.estimation.acceleration import CausalAcceleration
 from delan_ros.estimation.adjust import ModelAdjustment
 from delan_ros.estimation.health import CoreStatus
 from delan_ros.estimation.labels import LabelCheck
-from delan_ros.estimation.limits import RANGES, range_errors, six as _six
+from delan_ros.estimation.limits import RANGES, range_errors, six
 from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.model_choice import collision_enabled, model_kind, no_model_warning
 from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver
@@ -226,16 +226,18 @@ class EstimatorCore:
             raise ValueError(f"model joints {list(model.joint_names)} differ from the robot's "
                              f"{list(self.robot.joint_names)}")
         self.joint_names = tuple(model.joint_names)
-        self.drive_gain = np.asarray(model.drive_gain, dtype=float).reshape(6)
+        self.dof = len(self.joint_names)  # every joint-space size comes from the robot
+        self.drive_gain = np.asarray(model.drive_gain, dtype=float).reshape(self.dof)
         cfg = self.config
         rate = cfg.rate_hz or float(self.robot.params.rtde_rate_hz)
         self.nominal_dt = 1.0 / rate
-        self.accel = CausalAcceleration(rate, cfg.accel_cutoff_hz)
-        self.observer = MomentumObserver(np.array(cfg.observer_gain))
-        self.detector = CollisionDetector(np.array(cfg.threshold_static),
-                                          np.array(cfg.threshold_velocity),
+        self.accel = CausalAcceleration(rate, cfg.accel_cutoff_hz, self.dof)
+        self.observer = MomentumObserver(self.per_joint(cfg.observer_gain, "observer_gain"))
+        self.detector = CollisionDetector(self.per_joint(cfg.threshold_static, "threshold_static"),
+                                          self.per_joint(cfg.threshold_velocity, "threshold_velocity"),
                                           cfg.release_ratio, cfg.release_s,
-                                          np.array(cfg.threshold_acceleration))
+                                          self.per_joint(cfg.threshold_acceleration,
+                                                         "threshold_acceleration"))
         self.adjust = ModelAdjustment(self.robot)
         spread = spread_of(model)  # calibrated residual spread: thresholds from one rate
         self.contact = None if spread is None else ContactTest(
@@ -280,10 +282,22 @@ class EstimatorCore:
         the static collision thresholds / 3."""
         metrics = (getattr(model, "meta", None) or {}).get("metrics") or {}
         stored = metrics.get("free_motion_torque_rmse")
-        if stored is not None and len(stored) == 6 and all(float(x) > 0 for x in stored):
+        if stored is not None and len(stored) == self.dof and all(float(x) > 0 for x in stored):
             return np.asarray(stored, dtype=float), "model file (free-motion residual)"
-        return np.asarray(self.config.threshold_static) / 3.0, "threshold_static / 3 (model file " \
+        return self.per_joint(self.config.threshold_static, "threshold_static") / 3.0, \
+            "threshold_static / 3 (model file " \
             "has no free-motion residual)"
+
+    def per_joint(self, values: Sequence[float], name: str) -> np.ndarray:
+        """A per-joint setting for this robot's joints: one value each, or one value for all (the
+        config holds a UR's six; equal values stand for any number of joints)."""
+        arr = np.asarray(values, dtype=float).reshape(-1)
+        if arr.size == self.dof:
+            return arr
+        if arr.size and np.all(arr == arr[0]):
+            return np.full(self.dof, arr[0])
+        raise ValueError(f"{name} has {arr.size} different values for the {self.dof} joints of "
+                         f"{self.robot.name}: give one value or one per joint")
 
     def set_gate(self, open_: bool) -> None:
         """Enable / disable collision detection (robot not running, protective stop, freedrive):
@@ -313,14 +327,16 @@ class EstimatorCore:
     def set_thresholds(self, static: np.ndarray, velocity: np.ndarray,
                        acceleration: np.ndarray | None = None) -> None:
         """New collision thresholds [N m], [N m s/rad], [N m s^2/rad] per joint."""
-        self.detector.static = np.asarray(_six(static, "threshold_static"))
-        self.detector.velocity = np.asarray(_six(velocity, "threshold_velocity"))
+        self.detector.static = self.per_joint(six(static, "threshold_static"), "threshold_static")
+        self.detector.velocity = self.per_joint(six(velocity, "threshold_velocity"),
+                                                "threshold_velocity")
         if acceleration is not None:
-            self.detector.acceleration = np.asarray(_six(acceleration, "threshold_acceleration"))
+            self.detector.acceleration = self.per_joint(
+                six(acceleration, "threshold_acceleration"), "threshold_acceleration")
 
     def set_observer_gain(self, gain: np.ndarray) -> None:
         """New per-joint observer gains [1/s]; the observer restarts."""
-        self.observer = MomentumObserver(np.asarray(_six(gain, "observer_gain")))
+        self.observer = MomentumObserver(self.per_joint(six(gain, "observer_gain"), "observer_gain"))
 
     def set_release(self, ratio: float, seconds: float) -> None:
         """Hysteresis: release below ``ratio`` x threshold held for ``seconds``."""
@@ -638,11 +654,13 @@ class EstimatorCore:
         stamps = np.asarray(stamps, dtype=np.int64)
         n = stamps.shape[0]
         current = self.to_current(np.asarray(effort, dtype=float), effort_source)
-        out = BatchOutput(stamps, np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
-                          np.zeros(n, dtype=bool), current, np.empty((n, 6)),
-                          None if wrench is None else np.empty((n, 6)), [], np.empty((n, 6)),
-                          np.empty((n, 6)), None if self.contact is None else np.empty((n, 6)))
-        motor = np.zeros((n, 6)) if self._rotor and self.config.latency_samples else None
+        dof = self.dof
+        out = BatchOutput(stamps, np.empty((n, dof)), np.empty((n, dof)), np.empty((n, dof)),
+                          np.zeros(n, dtype=bool), current, np.empty((n, dof)),
+                          None if wrench is None else np.empty((n, dof)), [],
+                          np.empty((n, 6)), np.empty((n, 6)),  # the 6-D tool wrench
+                          None if self.contact is None else np.empty((n, dof)))
+        motor = np.zeros((n, dof)) if self._rotor and self.config.latency_samples else None
         first_event = len(self.detector.events)
         if self._rate_steps is not None and n > 50:
             self._adopt_rate(np.diff(stamps[:1000]))
@@ -695,7 +713,7 @@ class EstimatorCore:
         detect = self.detecting
         dev, sigma = residual[a:b], None
         if self.contact is not None:
-            dev, sigma = np.empty((b - a, 6)), out.residual_sigma[a:b]
+            dev, sigma = np.empty((b - a, self.dof)), out.residual_sigma[a:b]
             dts = dt.tolist()
             for k, stamp in enumerate(out.stamps[a:b].tolist()):
                 flags[a + k], dev[k], sigma[k] = self.contact.step(

@@ -174,7 +174,7 @@ class WrenchEstimator:
         self.jacobian = jacobian
         self.source_name = source_name
         self.config = config or WrenchConfig()
-        sigma = np.asarray(sigma, dtype=float).reshape(6)
+        sigma = np.asarray(sigma, dtype=float).reshape(-1)  # per joint
         if not np.all(np.isfinite(sigma) & (sigma > 0)):
             raise ValueError(f"per-joint torque std must be positive, got {sigma}")
         self.sigma = sigma
