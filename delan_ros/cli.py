@@ -337,11 +337,14 @@ def _run_replay(args: argparse.Namespace) -> int:
         config = EstimatorConfig.from_params(params)
     except (ValueError, TypeError) as error:
         raise CommandError(f"{args.params or 'params/estimator.yaml'}: {_one_line(error)}") from None
-    robot = args.robot
-    if robot is None and args.model == "nominal":  # no model to take it from: the bag's
+    from delan_ros.robot.params import load_robot_params
+
+    name = args.robot
+    if name is None and args.model == "nominal":  # no model to take it from: the bag's
         from delan_ros.data.bags import read_bag_metadata
 
-        robot = read_bag_metadata(args.bag).get("robot")
+        name = read_bag_metadata(args.bag).get("robot")
+    robot = None if name is None else load_robot_params(name)  # resolved once, passed as a value
     result = replay(args.bag, args.model, args.out, robot=robot, config=config,
                     report_path=args.report, plots=args.plots, with_inputs=not args.outputs_only,
                     topics=bag_topics(args), frames=frames_from_params(params),

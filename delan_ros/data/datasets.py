@@ -342,8 +342,8 @@ def check_recording_robot(rec: Any, robot: str | Path, source: str | Path = "") 
         return None
     found = better_fitting_robot(rec.q, rec.qd, rec.current, stated, _accelerations(rec))
     if found:
-        raise ImplausibleRobotError(f"{where}: {found[1]}: use a model of the robot the bag is "
-                                    f"from ({found[0]})")
+        raise ImplausibleRobotError(f"{where}: {found.warning}: use a model of the robot the bag "
+                                    f"is from ({found.robots})")
     return None
 
 

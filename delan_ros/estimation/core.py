@@ -34,7 +34,7 @@ from delan_ros.estimation.sync import SyncedSample, SyncPolicy
 from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, observable, tool_jacobian
 from delan_ros.models.inference import DynamicsModel, NominalModel, Prediction
 from delan_ros.models.motor import motor_acceleration
-from delan_ros.robot.model import RobotModel, load_robot
+from delan_ros.robot.model import Placement, RobotModel, load_robot
 from delan_ros.robot.params import RobotParams
 
 logger = logging.getLogger(__name__)
@@ -424,9 +424,9 @@ class EstimatorCore:
         """Per wrench axis: True where ``std`` stays below ``wrench_max_std``."""
         return observable(std, self.wrench.config)
 
-    def flange_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """tool0 position (3,) [m] and rotation (3, 3) in the base frame at ``q``."""
-        return self.robot.fk(q)
+    def flange_placement(self, q: np.ndarray) -> Placement:
+        """tool0's placement (position, rotation) in the base frame at ``q``."""
+        return self.robot.tool0_placement(q)
 
     def zero_wrench(self) -> np.ndarray:
         """The recent wrench estimate becomes its bias (ValueError when there is none yet)."""

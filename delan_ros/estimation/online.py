@@ -145,7 +145,8 @@ class OnlineEstimator:
             return None
         self._tcp_checked = now
         try:
-            offset = tcp_offset_from_pose(*self.core.flange_pose(self._last_q[1]),
+            flange = self.core.flange_placement(self._last_q[1])
+            offset = tcp_offset_from_pose(flange.position, flange.rotation,
                                           np.array(position, dtype=float),
                                           np.array(quaternion, dtype=float))
         except ValueError as error:

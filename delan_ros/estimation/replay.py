@@ -25,6 +25,7 @@ from delan_ros.estimation.core import BatchOutput, EstimatorConfig, EstimatorCor
 from delan_ros.data.wrench_frame import WrenchFrames
 from delan_ros.metrics import nmse_from
 from delan_ros.models.inference import DynamicsModel
+from delan_ros.robot.params import RobotParams
 
 logger = logging.getLogger(__name__)
 
@@ -210,7 +211,7 @@ def build_report(stats: ReplayStats | BatchOutput, *, bag: Path, model_name: str
 
 
 def replay(bag: str | Path, model: str | Path | DynamicsModel | None, out_path: str | Path, *,
-           robot: str | None = None, config: EstimatorConfig | None = None,
+           robot: RobotParams | str | None = None, config: EstimatorConfig | None = None,
            report_path: str | Path | None = None, plots: str | Path | None = None,
            with_inputs: bool = True, topics: dict[str, str] | None = None,
            frames: WrenchFrames | None = None, keep_output: bool = True,
@@ -223,7 +224,8 @@ def replay(bag: str | Path, model: str | Path | DynamicsModel | None, out_path: 
         bag: input bag (.mcap, rosbag2 directory).
         model: model file, ``"nominal"``/None for the nominal model, or a model object.
         out_path: output bag (.mcap or rosbag2 directory) with the four output topics.
-        robot: robot name (default: the model's, else ur10e).
+        robot: the robot (its params, resolved once by the caller, or its name; default: the
+            model's, else ur10e); a model for another robot is a ValueError.
         config: estimator settings (default: params/estimator.yaml).
         report_path: where to write the report JSON (optional).
         plots: folder for PNG plots (optional; they need every output in memory).
@@ -251,8 +253,9 @@ def replay(bag: str | Path, model: str | Path | DynamicsModel | None, out_path: 
     dyn = make_model(model, robot)
     preload(dyn.robot)  # module imports and the robot YAML are start-up, like loading the model
     t_start = time.perf_counter()  # throughput with I/O: read + estimate + write (not model loading)
-    if robot is not None and dyn.robot != robot:
-        raise ValueError(f"model is for robot '{dyn.robot}', not '{robot}'")
+    name = robot.name if isinstance(robot, RobotParams) else robot
+    if name is not None and dyn.robot != name:
+        raise ValueError(f"model is for robot '{dyn.robot}', not '{name}'")
     config = config or EstimatorConfig.from_params(load_estimator_params())
     # the estimator uses neither /rtde/* nor the measured tool0 pose / twist
     pieces = read_bag_chunks(bag, robot=dyn.robot, topics=topics, chunk=chunk)

@@ -11,6 +11,7 @@ Wrenches are those exerted by the environment on the flange, expressed in tool0 
 from __future__ import annotations
 
 import copy
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -80,6 +81,14 @@ def build_pinocchio_model(params: RobotParams) -> tuple[pin.Model, int]:
     tool0 = model.addFrame(pin.Frame("tool0", parent, 0, placement, pin.FrameType.OP_FRAME))
     model.gravity = pin.Motion(GRAVITY, np.zeros(3))
     return model, tool0
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A frame's placement in the base frame: ``position`` (3,) [m], ``rotation`` (3, 3)."""
+
+    position: np.ndarray
+    rotation: np.ndarray
 
 
 class RobotModel:
@@ -176,6 +185,11 @@ class RobotModel:
         pin.framesForwardKinematics(self.model, self.data, self._q(q))
         oMf = self.data.oMf[self.tool0_id]
         return oMf.translation.copy(), oMf.rotation.copy()
+
+    def tool0_placement(self, q: np.ndarray) -> Placement:
+        """tool0's :class:`Placement` in the base frame at ``q``."""
+        pos, rot = self.fk(q)
+        return Placement(pos, rot)
 
     def pose_zyx(self, q: np.ndarray) -> np.ndarray:
         """The paper's x = [p (3), ZYX Euler roll, pitch, yaw (3)]."""

@@ -134,12 +134,21 @@ def plausibility_warning(q: np.ndarray, qd: np.ndarray, current: np.ndarray, sta
     """A warning when another known type explains the currents clearly better than ``stated``;
     None when ``stated`` fits or nothing fits clearly better (:func:`better_fitting_robot`)."""
     found = better_fitting_robot(q, qd, current, stated, qdd)
-    return found[1] if found else None
+    return found.warning if found else None
+
+
+@dataclass(frozen=True)
+class BetterFit:
+    """Another known type explains the currents clearly better: ``robots`` (one, or several about as
+    good: ``ur5 / ur5e``) and the one-line ``warning`` saying so."""
+
+    robots: str
+    warning: str
 
 
 def better_fitting_robot(q: np.ndarray, qd: np.ndarray, current: np.ndarray, stated: str,
-                         qdd: np.ndarray | None = None) -> tuple[str, str] | None:
-    """(the type or types, a warning) when another known type explains the currents clearly better than
+                         qdd: np.ndarray | None = None) -> BetterFit | None:
+    """The :class:`BetterFit` when another known type explains the currents clearly better than
     ``stated``; None when ``stated`` fits or nothing fits clearly better.
 
     The slow samples are used when there are enough; else, with ``qdd`` given, an evenly spaced
@@ -168,9 +177,9 @@ def better_fitting_robot(q: np.ndarray, qd: np.ndarray, current: np.ndarray, sta
     close = [fit.robot for fit in sorted(fits.values(), key=lambda fit: fit.error)
              if fit.error <= min(AS_GOOD * best.error, CLEARLY_BETTER * own.error)]
     names = " / ".join(close)
-    return names, (f"these currents fit {names}, not {stated}: at {idx.size} {what} of "
-                   f"{best.robot} leaves {best.error:.0%} of the current unexplained, {stated}'s "
-                   f"{own.error:.0%} (the bag does not record its robot)")
+    return BetterFit(names, f"these currents fit {names}, not {stated}: at {idx.size} {what} of "
+                     f"{best.robot} leaves {best.error:.0%} of the current unexplained, {stated}'s "
+                     f"{own.error:.0%} (the bag does not record its robot)")
 
 
 def robot_name(robot: str | Path) -> str:
