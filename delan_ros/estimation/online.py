@@ -50,6 +50,12 @@ class Emission:
 Publish = Callable[[Emission], None]
 
 
+def fatal_report(health: HealthMonitor, model_name: str) -> Report:
+    """/diagnostics of an estimator that cannot run (an unusable model: ``health.fatal``)."""
+    verdict = health.report(CoreStatus())
+    return Report(verdict.level, verdict.message, {"model": model_name, **verdict.values})
+
+
 class OnlineEstimator:
     """One running estimator: feed it inputs, it calls ``publish`` with each :class:`Emission`."""
 

@@ -1,17 +1,15 @@
 """`estimator` node: predicted currents, external torque, momentum residual, collision flag and
 events, sensorless tool wrench (``~/zero_wrench`` zeroes its bias).
 
-Thin shell over :mod:`delan_ros.estimation` (parameters -> estimation/settings.py, messages <->
-estimation/online.py, its reports -> /diagnostics and the event / wrench-status topics).
-Parameters: params/estimator.yaml (``--ros-args --params-file``); payload, gravity, thresholds,
-observer gains and ``effort_is`` can change at runtime (``ros2 param set /estimator payload_mass
-2.5``), inside the ranges of estimation/limits.py (a value outside is refused with the reason).
+A thin shell: parameters -> estimation/settings.py, messages <-> estimation/online.py, its reports ->
+/diagnostics and the event / wrench-status topics. Parameters: params/estimator.yaml; payload,
+gravity, thresholds, observer gains and ``effort_is`` change at runtime (``ros2 param set /estimator
+payload_mass 2.5``) inside the ranges of estimation/limits.py (outside: refused with the reason).
 
-Start-up: a parameter outside its range, an unknown robot or effort kind is one error line and exit
-status 1. The robot is ``ur_type`` or ``robot`` when given, else the model file's (as ``delan
-replay``). A model file that cannot be used (unreadable, NaN weights, trained for another robot than
-the one given) is not replaced by another model: the node logs the error, publishes no estimate
-and reports ERROR with the reason on /diagnostics until restarted with a usable model.
+Start-up: a bad parameter, an unknown robot or effort kind is one error line and exit status 1. The
+robot is ``ur_type`` or ``robot`` when given, else the model file's (as ``delan replay``). An unusable
+model file (unreadable, NaN weights, another robot's) is not replaced: no estimate, ERROR with the
+reason on /diagnostics until restarted with a usable model.
 """
 
 from __future__ import annotations
@@ -34,9 +32,9 @@ from std_srvs.srv import Trigger
 from delan_ros import __version__
 from delan_ros import topics as T
 from delan_ros.estimation.core import EstimatorCore, make_model
-from delan_ros.estimation.health import CoreStatus, HealthMonitor, WarningLog
+from delan_ros.estimation.health import HealthMonitor, WarningLog
 from delan_ros.estimation.limits import RANGES
-from delan_ros.estimation.online import Emission, OnlineEstimator, Report
+from delan_ros.estimation.online import Emission, OnlineEstimator, Report, fatal_report
 from delan_ros.estimation.settings import DEFAULTS, check_start
 from delan_ros.models.fast import keep_heap_memory
 from delan_ros.nodes.spin import StartError, declare_parameters, events_executor, spin_node
@@ -103,12 +101,10 @@ class EstimatorNode(Node):
         self._bool = Bool()
         self._wrench_msg = WrenchStamped()
         self._wrench_msg.header.frame_id = T.TOOL_FRAME
-        reliability = (ReliabilityPolicy.RELIABLE if p["qos_reliability"] == "reliable"
-                       else ReliabilityPolicy.BEST_EFFORT)
-        sub_qos = QoSProfile(depth=int(p["qos_depth"]), history=HistoryPolicy.KEEP_LAST,
-                             reliability=reliability)
-        pub_qos = QoSProfile(depth=int(p["qos_depth"]), history=HistoryPolicy.KEEP_LAST,
-                             reliability=ReliabilityPolicy.RELIABLE)
+        depth, keep, reliable = int(p["qos_depth"]), HistoryPolicy.KEEP_LAST, ReliabilityPolicy.RELIABLE
+        sub_qos = QoSProfile(depth=depth, history=keep, reliability=reliable if p["qos_reliability"]
+                             == "reliable" else ReliabilityPolicy.BEST_EFFORT)
+        pub_qos = QoSProfile(depth=depth, history=keep, reliability=reliable)
         self.pub_current = self.create_publisher(JointState, p["predicted_currents_topic"], pub_qos)
         self.pub_external = self.create_publisher(JointState, p["external_torque_topic"], pub_qos)
         self.pub_residual = self.create_publisher(JointState, p["collision_residual_topic"], pub_qos)
@@ -213,11 +209,8 @@ class EstimatorNode(Node):
         """The estimator's report (estimation/online.py, health.py) on /diagnostics."""
         if not self.context.ok():
             return
-        if self.core is None:
-            health = self.health.report(CoreStatus())
-            report = Report(health.level, health.message, {"model": self.model_name, **health.values})
-        else:
-            report = self.online.diagnostics(self.model_name)
+        report = (self.online.diagnostics(self.model_name) if self.core is not None
+                  else fatal_report(self.health, self.model_name))
         msg = _diagnostic("delan_ros: estimator", self.robot, report)
         msg.header.stamp = self.get_clock().now().to_msg()
         self.pub_diag.publish(msg)
