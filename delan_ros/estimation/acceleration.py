@@ -15,7 +15,7 @@ from scipy import signal
 class CausalAcceleration:
     """qdd from qd, causally (see the module docstring)."""
 
-    def __init__(self, rate_hz: float, cutoff_hz: float, dof: int = 6) -> None:
+    def __init__(self, rate_hz: float, cutoff_hz: float, dof: int) -> None:
         if not rate_hz > 0:
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
         if not 0 < cutoff_hz < rate_hz / 2:

@@ -528,7 +528,7 @@ class EstimatorCore:
         if abs(rate * self.nominal_dt - 1.0) > 0.2:
             cutoff = min(self.config.accel_cutoff_hz, 0.4 * rate)
             previous = self.accel
-            self.accel = CausalAcceleration(rate, cutoff)
+            self.accel = CausalAcceleration(rate, cutoff, self.dof)
             self.accel.continue_from(previous)
             self.nominal_dt = 1.0 / rate
             logger.info("measured input rate %.1f Hz: acceleration filter redesigned "

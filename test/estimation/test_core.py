@@ -112,13 +112,13 @@ def test_gap_restarts_the_observer(run) -> None:
 
 def test_causal_acceleration_delay_and_batch_equality() -> None:
     rate = 500.0
-    acc = CausalAcceleration(rate, 25.0)
+    acc = CausalAcceleration(rate, 25.0, 6)
     t = np.arange(2000) / rate
     w = 2 * np.pi * 1.0
     qd = np.tile(np.sin(w * t)[:, None], (1, 6))
     dt = np.full(t.shape, 1 / rate)
     batch = acc.run(qd, dt)
-    acc2 = CausalAcceleration(rate, 25.0)
+    acc2 = CausalAcceleration(rate, 25.0, 6)
     online = np.array([acc2.update(v, 1 / rate) for v in qd])
     np.testing.assert_allclose(batch, online, atol=1e-10)
     true = w * np.cos(w * t)

@@ -32,14 +32,15 @@ def four_joint_arm() -> RobotModel:
     return RobotModel(params_from_dict(raw))
 
 
-def test_a_four_joint_chain_runs_online_and_in_batch() -> None:
+@pytest.mark.parametrize("step_ms", [2, 8])  # 8 ms: 125 Hz, the filter is redesigned mid-stream
+def test_a_four_joint_chain_runs_online_and_in_batch(step_ms: int) -> None:
     robot = four_joint_arm()
     assert robot.dof == N_JOINTS
     n = 200
     t = np.arange(n)
-    stamps = 10**18 + t * 2_000_000
+    stamps = 10**18 + t * step_ms * 1_000_000
     q = np.array([0.1, -1.0, 1.0, -0.5]) + 0.2 * np.sin(0.02 * t)[:, None]
-    qd = 0.2 * 0.02 / 0.002 * np.cos(0.02 * t)[:, None] * np.ones(N_JOINTS)
+    qd = 0.2 * 0.02 / (step_ms * 1e-3) * np.cos(0.02 * t)[:, None] * np.ones(N_JOINTS)
     current = robot.current(np.array([robot.gravity(x) for x in q]))
     make = lambda: EstimatorCore(NominalModel(robot), EstimatorConfig(**UNIFORM), robot=robot)  # noqa: E731
     batch = make().process_batch(stamps, q, qd, current)
