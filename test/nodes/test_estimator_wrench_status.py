@@ -20,7 +20,7 @@ from delan_ros.estimation.core import make_model  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.resources import resource_dir  # noqa: E402
 
-from .rosutil import QOS, Player, joint_state, play, spin_until, spinning, stamp_of  # noqa: E402
+from .rosutil import QOS, Player, joint_state, spin_until, spinning, stamp_of  # noqa: E402
 
 MODEL = str(resource_dir("trained_models") / "ur10e_delan_motor.pt")
 
@@ -47,11 +47,13 @@ def test_wrench_and_its_status_follow_the_detected_push(ros, ur10e_real) -> None
         assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1
                                           for p in player.pub.values())
                           and est.pub_wrench_status.get_subscription_count() >= 1, 20.0)
-        msgs = []
-        for j, s in enumerate(rec.stamps[k].tolist()):
-            msgs.append((T.JOINT_STATES, joint_state(s, names, rec.q[k][j], rec.qd[k][j])))
-            msgs.append((T.MOTOR_CURRENTS, joint_state(s, names, velocity=None, effort=current[j])))
-        play(ex, player, msgs)
+        received = est.online.sync.stats.received
+        for j, s in enumerate(rec.stamps[k].tolist()):  # paced as a driver is (real time): on a
+            # loaded machine a burst queues the joint states ahead of their currents, which drops them
+            player.pub[T.JOINT_STATES].publish(joint_state(s, names, rec.q[k][j], rec.qd[k][j]))
+            player.pub[T.MOTOR_CURRENTS].publish(joint_state(s, names, velocity=None,
+                                                             effort=current[j]))
+            spin_until(ex, lambda: received["currents"] > j, 2.0)
         n = len(rec.stamps[k])
         assert spin_until(ex, lambda: len(wrenches) >= n - 1, 30.0), len(wrenches)
         est.publish_diagnostics()
