@@ -43,6 +43,8 @@ EFFORT_KINDS = ("current", "torque")
 RUNTIME = frozenset({"payload_mass", "payload_com", "gravity", "threshold_static",
                      "threshold_velocity", "threshold_acceleration", "observer_gain", "effort_is",
                      "release_ratio", "release_s"})  # what reconfigure changes without a restart
+PER_JOINT = frozenset({"observer_gain", "threshold_static", "threshold_velocity",
+                       "threshold_acceleration"})  # one value per joint of the robot (or one for all)
 Warn = Callable[[str], None]
 
 
@@ -440,6 +442,8 @@ class EstimatorCore:
             return Reconfigured(False, f"'{late[0]}' is read at start-up; restart the node")
         try:
             cfg = replace(self.config, **changes)
+            for name in changes.keys() & PER_JOINT:  # they fit this robot's joints
+                self.per_joint(getattr(cfg, name), name)
         except (TypeError, ValueError) as error:
             return Reconfigured(False, str(error))
         if not apply:

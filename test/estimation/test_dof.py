@@ -62,3 +62,12 @@ def test_per_joint_settings_that_do_not_fit_the_joints_are_refused() -> None:
         EstimatorCore(NominalModel(robot), EstimatorConfig(**{**UNIFORM, "threshold_static":
                                                               (30.0, 30.0, 25.0, 8.0, 8.0, 8.0)}),
                       robot=robot)
+
+
+def test_a_runtime_change_that_does_not_fit_the_joints_is_refused_before_it_applies() -> None:
+    robot = four_joint_arm()
+    core = EstimatorCore(NominalModel(robot), EstimatorConfig(**UNIFORM), robot=robot)
+    answer = core.reconfigure({"threshold_static": [30.0, 30.0, 25.0, 8.0, 8.0, 8.0]}, apply=False)
+    assert not answer.accepted and "for the 4 joints of arm4" in answer.reason
+    assert core.reconfigure({"threshold_static": [12.0]}).accepted
+    np.testing.assert_array_equal(core.detector.static, np.full(N_JOINTS, 12.0))
