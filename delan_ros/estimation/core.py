@@ -17,7 +17,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 import yaml
@@ -26,19 +26,25 @@ from delan_ros.estimation.acceleration import CausalAcceleration
 from delan_ros.estimation.adjust import ModelAdjustment
 from delan_ros.estimation.health import CoreStatus
 from delan_ros.estimation.labels import LabelCheck
-from delan_ros.estimation.limits import RANGES, range_errors, six as _six
+from delan_ros.estimation.limits import RANGES, range_errors, six
 from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.model_choice import collision_enabled, model_kind, no_model_warning
 from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver
 from delan_ros.estimation.sync import SyncedSample, SyncPolicy
-from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, tool_jacobian
+from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, observable, tool_jacobian
 from delan_ros.models.inference import DynamicsModel, NominalModel, Prediction
 from delan_ros.models.motor import motor_acceleration
-from delan_ros.robot.model import RobotModel, load_robot
+from delan_ros.robot.model import Placement, RobotModel, load_robot
+from delan_ros.robot.params import RobotParams
 
 logger = logging.getLogger(__name__)
 
 EFFORT_KINDS = ("current", "torque")
+RUNTIME = frozenset({"payload_mass", "payload_com", "gravity", "threshold_static",
+                     "threshold_velocity", "threshold_acceleration", "observer_gain", "effort_is",
+                     "release_ratio", "release_s"})  # what reconfigure changes without a restart
+PER_JOINT = frozenset({"observer_gain", "threshold_static", "threshold_velocity",
+                       "threshold_acceleration"})  # one value per joint of the robot (or one for all)
 Warn = Callable[[str], None]
 
 
@@ -175,8 +181,18 @@ class BatchOutput:
     residual_sigma: np.ndarray | None = None  # (N, 6) contact-free residual spread [N m]
 
 
+@dataclass(frozen=True)
+class Reconfigured:
+    """The answer of :meth:`EstimatorCore.reconfigure`: accepted (then ``config`` is the new one)
+    or refused with the reason (every bad name or value)."""
+
+    accepted: bool
+    reason: str = ""
+    config: EstimatorConfig | None = None
+
+
 def make_model(model: str | Path | DynamicsModel | None,
-               robot: str | Path | None = "ur10e") -> DynamicsModel:
+               robot: RobotParams | str | Path | None = "ur10e") -> DynamicsModel:
     """A model object: a loaded file (checked against ``robot`` unless None), the nominal model
     (``None``/``""``/``"nominal"``, of ``robot``, default ur10e) or the object as given."""
     if model is None or (isinstance(model, str) and model in ("", "nominal")):
@@ -184,7 +200,8 @@ def make_model(model: str | Path | DynamicsModel | None,
     if isinstance(model, (str, Path)):
         from delan_ros.models.inference import load_model
 
-        return load_model(model, robot=None if robot is None else str(robot))
+        return load_model(model, robot=robot if robot is None or isinstance(robot, RobotParams)
+                          else str(robot))
     return model
 
 
@@ -211,16 +228,18 @@ class EstimatorCore:
             raise ValueError(f"model joints {list(model.joint_names)} differ from the robot's "
                              f"{list(self.robot.joint_names)}")
         self.joint_names = tuple(model.joint_names)
-        self.drive_gain = np.asarray(model.drive_gain, dtype=float).reshape(6)
+        self.dof = len(self.joint_names)  # every joint-space size comes from the robot
+        self.drive_gain = np.asarray(model.drive_gain, dtype=float).reshape(self.dof)
         cfg = self.config
         rate = cfg.rate_hz or float(self.robot.params.rtde_rate_hz)
         self.nominal_dt = 1.0 / rate
-        self.accel = CausalAcceleration(rate, cfg.accel_cutoff_hz)
-        self.observer = MomentumObserver(np.array(cfg.observer_gain))
-        self.detector = CollisionDetector(np.array(cfg.threshold_static),
-                                          np.array(cfg.threshold_velocity),
+        self.accel = CausalAcceleration(rate, cfg.accel_cutoff_hz, self.dof)
+        self.observer = MomentumObserver(self.per_joint(cfg.observer_gain, "observer_gain"))
+        self.detector = CollisionDetector(self.per_joint(cfg.threshold_static, "threshold_static"),
+                                          self.per_joint(cfg.threshold_velocity, "threshold_velocity"),
                                           cfg.release_ratio, cfg.release_s,
-                                          np.array(cfg.threshold_acceleration))
+                                          self.per_joint(cfg.threshold_acceleration,
+                                                         "threshold_acceleration"))
         self.adjust = ModelAdjustment(self.robot)
         spread = spread_of(model)  # calibrated residual spread: thresholds from one rate
         self.contact = None if spread is None else ContactTest(
@@ -265,10 +284,22 @@ class EstimatorCore:
         the static collision thresholds / 3."""
         metrics = (getattr(model, "meta", None) or {}).get("metrics") or {}
         stored = metrics.get("free_motion_torque_rmse")
-        if stored is not None and len(stored) == 6 and all(float(x) > 0 for x in stored):
+        if stored is not None and len(stored) == self.dof and all(float(x) > 0 for x in stored):
             return np.asarray(stored, dtype=float), "model file (free-motion residual)"
-        return np.asarray(self.config.threshold_static) / 3.0, "threshold_static / 3 (model file " \
+        return self.per_joint(self.config.threshold_static, "threshold_static") / 3.0, \
+            "threshold_static / 3 (model file " \
             "has no free-motion residual)"
+
+    def per_joint(self, values: Sequence[float], name: str) -> np.ndarray:
+        """A per-joint setting for this robot's joints: one value each, or one value for all (the
+        config holds a UR's six; equal values stand for any number of joints)."""
+        arr = np.asarray(values, dtype=float).reshape(-1)
+        if arr.size == self.dof:
+            return arr
+        if arr.size and np.all(arr == arr[0]):
+            return np.full(self.dof, arr[0])
+        raise ValueError(f"{name} has {arr.size} different values for the {self.dof} joints of "
+                         f"{self.robot.name}: give one value or one per joint")
 
     def set_gate(self, open_: bool) -> None:
         """Enable / disable collision detection (robot not running, protective stop, freedrive):
@@ -298,14 +329,16 @@ class EstimatorCore:
     def set_thresholds(self, static: np.ndarray, velocity: np.ndarray,
                        acceleration: np.ndarray | None = None) -> None:
         """New collision thresholds [N m], [N m s/rad], [N m s^2/rad] per joint."""
-        self.detector.static = np.asarray(_six(static, "threshold_static"))
-        self.detector.velocity = np.asarray(_six(velocity, "threshold_velocity"))
+        self.detector.static = self.per_joint(six(static, "threshold_static"), "threshold_static")
+        self.detector.velocity = self.per_joint(six(velocity, "threshold_velocity"),
+                                                "threshold_velocity")
         if acceleration is not None:
-            self.detector.acceleration = np.asarray(_six(acceleration, "threshold_acceleration"))
+            self.detector.acceleration = self.per_joint(
+                six(acceleration, "threshold_acceleration"), "threshold_acceleration")
 
     def set_observer_gain(self, gain: np.ndarray) -> None:
         """New per-joint observer gains [1/s]; the observer restarts."""
-        self.observer = MomentumObserver(np.asarray(_six(gain, "observer_gain")))
+        self.observer = MomentumObserver(self.per_joint(six(gain, "observer_gain"), "observer_gain"))
 
     def set_release(self, ratio: float, seconds: float) -> None:
         """Hysteresis: release below ``ratio`` x threshold held for ``seconds``."""
@@ -359,11 +392,77 @@ class EstimatorCore:
         return H, Hdot, c, g, fr
 
     def status(self) -> CoreStatus:
-        """The core's health for /diagnostics (estimation/health.py turns it into a verdict)."""
+        """The core's health and state for /diagnostics (estimation/health.py judges it)."""
         warnings = tuple(w for w in (self.effort_warning, self.labels.warning, self.model_warning)
                          if w)
+        cfg = self.config
+        detection = ("off" if not self.collision_enabled else "on" if self.labels.warning is None
+                     else "paused: currents look mislabelled")
+        thresholds = (f"calibrated (false_alarms_per_hour {cfg.false_alarms_per_hour:g}, "
+                      f"{cfg.contact_statistic})" if self.contact is not None else "static (params)")
+        events = self.detector.events
         return CoreStatus(samples=self.samples, faults=self.faults, fault=self._fault,
-                          last_fault=self._last_fault, refused=self.refused, warnings=warnings)
+                          last_fault=self._last_fault, refused=self.refused, warnings=warnings,
+                          payload_mass=float(self.adjust.payload_mass),
+                          collision=bool(self.detector.active), collision_detection=detection,
+                          collision_thresholds=thresholds,
+                          wrench_jacobian=self.wrench.source_name,
+                          wrench_std_source=self.wrench_sigma_source,
+                          wrench_std=tuple(float(x) for x in self.wrench.last_std),
+                          wrench_bias=tuple(float(x) for x in self.wrench.bias),
+                          last_event=events[-1] if events else None)
+
+    @property
+    def qdd_delay_s(self) -> float:
+        """The causal acceleration filter's delay [s]."""
+        return float(self.accel.delay_s)
+
+    @property
+    def wrench_gated(self) -> bool:
+        """Calibrated model with ``wrench_gate``: the wrench is published only during a contact."""
+        return self.contact is not None and self.config.wrench_gate
+
+    def wrench_observable(self, std: np.ndarray) -> np.ndarray:
+        """Per wrench axis: True where ``std`` stays below ``wrench_max_std``."""
+        return observable(std, self.wrench.config)
+
+    def flange_placement(self, q: np.ndarray) -> Placement:
+        """tool0's placement (position, rotation) in the base frame at ``q``."""
+        return self.robot.tool0_placement(q)
+
+    def zero_wrench(self) -> np.ndarray:
+        """The recent wrench estimate becomes its bias (ValueError when there is none yet)."""
+        return self.wrench.zero()
+
+    def reconfigure(self, changes: Mapping[str, Any], apply: bool = True) -> Reconfigured:
+        """Change runtime parameters (names of :data:`RUNTIME`, EstimatorConfig's checks), without
+        a restart; ``apply=False`` only judges them. Refused: nothing changes."""
+        late = [name for name in changes if name not in RUNTIME]
+        if late:
+            return Reconfigured(False, f"'{late[0]}' is read at start-up; restart the node")
+        try:
+            cfg = replace(self.config, **changes)
+            for name in changes.keys() & PER_JOINT:  # they fit this robot's joints
+                self.per_joint(getattr(cfg, name), name)
+        except (TypeError, ValueError) as error:
+            return Reconfigured(False, str(error))
+        if not apply:
+            return Reconfigured(True, config=cfg)
+        if changes.keys() & {"payload_mass", "payload_com"}:
+            self.set_payload(cfg.payload_mass, np.array(cfg.payload_com))
+        if "gravity" in changes:
+            self.set_gravity(np.array(cfg.gravity))
+        if changes.keys() & {"threshold_static", "threshold_velocity", "threshold_acceleration"}:
+            self.set_thresholds(np.array(cfg.threshold_static), np.array(cfg.threshold_velocity),
+                                np.array(cfg.threshold_acceleration))
+        if "observer_gain" in changes:
+            self.set_observer_gain(np.array(cfg.observer_gain))
+        if changes.keys() & {"release_ratio", "release_s"}:
+            self.set_release(cfg.release_ratio, cfg.release_s)
+        if "effort_is" in changes:
+            self.set_effort_is(cfg.effort_is)
+        self.config = cfg
+        return Reconfigured(True, config=cfg)
 
     def _fail(self, what: str, stamp_ns: int) -> None:
         """A non-finite value reached the state: restart it all (the next finite sample starts
@@ -433,7 +532,7 @@ class EstimatorCore:
         if abs(rate * self.nominal_dt - 1.0) > 0.2:
             cutoff = min(self.config.accel_cutoff_hz, 0.4 * rate)
             previous = self.accel
-            self.accel = CausalAcceleration(rate, cutoff)
+            self.accel = CausalAcceleration(rate, cutoff, self.dof)
             self.accel.continue_from(previous)
             self.nominal_dt = 1.0 / rate
             logger.info("measured input rate %.1f Hz: acceleration filter redesigned "
@@ -559,11 +658,13 @@ class EstimatorCore:
         stamps = np.asarray(stamps, dtype=np.int64)
         n = stamps.shape[0]
         current = self.to_current(np.asarray(effort, dtype=float), effort_source)
-        out = BatchOutput(stamps, np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
-                          np.zeros(n, dtype=bool), current, np.empty((n, 6)),
-                          None if wrench is None else np.empty((n, 6)), [], np.empty((n, 6)),
-                          np.empty((n, 6)), None if self.contact is None else np.empty((n, 6)))
-        motor = np.zeros((n, 6)) if self._rotor and self.config.latency_samples else None
+        dof = self.dof
+        out = BatchOutput(stamps, np.empty((n, dof)), np.empty((n, dof)), np.empty((n, dof)),
+                          np.zeros(n, dtype=bool), current, np.empty((n, dof)),
+                          None if wrench is None else np.empty((n, dof)), [],
+                          np.empty((n, 6)), np.empty((n, 6)),  # the 6-D tool wrench
+                          None if self.contact is None else np.empty((n, dof)))
+        motor = np.zeros((n, dof)) if self._rotor and self.config.latency_samples else None
         first_event = len(self.detector.events)
         if self._rate_steps is not None and n > 50:
             self._adopt_rate(np.diff(stamps[:1000]))
@@ -616,7 +717,7 @@ class EstimatorCore:
         detect = self.detecting
         dev, sigma = residual[a:b], None
         if self.contact is not None:
-            dev, sigma = np.empty((b - a, 6)), out.residual_sigma[a:b]
+            dev, sigma = np.empty((b - a, self.dof)), out.residual_sigma[a:b]
             dts = dt.tolist()
             for k, stamp in enumerate(out.stamps[a:b].tolist()):
                 flags[a + k], dev[k], sigma[k] = self.contact.step(

@@ -9,7 +9,6 @@ import pytest
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from geometry_msgs.msg import WrenchStamped  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from std_msgs.msg import Int32  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
@@ -19,19 +18,12 @@ from delan_ros.estimation.contacts import synthesize  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.robot.model import load_robot  # noqa: E402
 
-from .rosutil import QOS, Player, joint_state, play, spin_until, stamp_of  # noqa: E402
+from .rosutil import QOS, Player, joint_state, play, spin_until, spinning, stamp_of  # noqa: E402
 
 NAMES = list(load_robot("ur10e").joint_names)
 PARAMS = [Parameter("qos_reliability", value="reliable"), Parameter("qos_depth", value=4000),
           Parameter("use_wrench", value=False),
           Parameter("collision_without_model", value=True)]  # simulated data: nominal is exact
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 @pytest.fixture
@@ -44,17 +36,13 @@ def setup(ros):
     player.create_subscription(DiagnosticArray, T.COLLISION_EVENT, got[T.COLLISION_EVENT].append, QOS)
     mode = {"robot": player.create_publisher(Int32, T.RTDE_ROBOT_MODE, 10),
             "safety": player.create_publisher(Int32, T.RTDE_SAFETY_MODE, 10)}
-    ex = SingleThreadedExecutor()
-    ex.add_node(est)
-    ex.add_node(player)
     pubs = [est.pub_collision, est.pub_wrench, est.pub_event]
-    assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in player.pub.values())
-                      and all(p.get_subscription_count() >= 1 for p in pubs)
-                      and all(p.get_subscription_count() >= 1 for p in mode.values()), 20.0)
-    yield est, player, ex, got, mode
-    ex.shutdown()
-    est.destroy_node()
-    player.destroy_node()
+    with spinning(est, player) as ex:
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1
+                                          for p in player.pub.values())
+                          and all(p.get_subscription_count() >= 1 for p in pubs)
+                          and all(p.get_subscription_count() >= 1 for p in mode.values()), 20.0)
+        yield est, player, ex, got, mode
 
 
 def messages(d, k: int, stamp: int | None = None, names=None, q=None):
@@ -92,19 +80,19 @@ def test_gaps_outliers_resets_and_a_permutation_raise_no_event(setup) -> None:
             msgs += messages(d, k)
     msgs += [m for k in range(200) for m in messages(d, k)]  # the bag loops
     play(ex, player, msgs)
-    assert spin_until(ex, lambda: est.sync.stats.resets >= 1 and est.published >= n - 30, 60.0), \
-        (est.published, est.sync.stats)
-    assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= est.published, 20.0)
+    assert spin_until(ex, lambda: est.online.sync.stats.resets >= 1 and est.online.published >= n - 30, 60.0), \
+        (est.online.published, est.online.sync.stats)
+    assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= est.online.published, 20.0)
     flags = [m.data for m in player.got[T.COLLISION]]
     assert not any(flags) and not got[T.COLLISION_EVENT] and not est.core.detector.events
     text = "\n".join(est.warnings)
     for needle in ("joint position out of the robot's range", "header.stamp not set",
                    "jumped ahead", "permutation", "refused", "went back"):
         assert needle in text, needle
-    assert est.bad_messages == bad
-    assert est.sync.stats.dropped.get("zero_stamp") == 1
-    assert est.sync.stats.dropped.get("stamp_jump") == 1
-    assert est.sync.stats.resets == 1
+    assert est.online.bad_messages == bad
+    assert est.online.sync.stats.dropped.get("zero_stamp") == 1
+    assert est.online.sync.stats.dropped.get("stamp_jump") == 1
+    assert est.online.sync.stats.resets == 1
 
 
 def test_events_are_stamped_gated_and_the_wrench_is_published_and_zeroed(setup) -> None:
@@ -142,9 +130,9 @@ def test_events_are_stamped_gated_and_the_wrench_is_published_and_zeroed(setup) 
     # protective stop: the second contact raises no event; the gate state is on /diagnostics
     mode["robot"].publish(Int32(data=7))
     mode["safety"].publish(Int32(data=3))
-    assert spin_until(ex, lambda: not est.gate.open, 10.0)
+    assert spin_until(ex, lambda: not est.online.gate.open, 10.0)
     play(ex, player, [m for k in range(n // 2, n) for m in messages(d, k)])
-    assert spin_until(ex, lambda: est.published >= n - 1, 30.0)
+    assert spin_until(ex, lambda: est.online.published >= n - 1, 30.0)
     assert len(got[T.COLLISION_EVENT]) == 2
     diags = []
     sub = player.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)

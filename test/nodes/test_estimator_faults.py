@@ -28,7 +28,7 @@ from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.nodes.spin import StartError  # noqa: E402
 from delan_ros.robot.model import load_robot  # noqa: E402
 
-from .rosutil import joint_state, spin_until  # noqa: E402
+from .rosutil import joint_state, spin_until, spinning  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
 MODEL = REPO / "trained_models" / "ur10e_delan_motor.pt"
@@ -66,13 +66,6 @@ BAD = [
     ("joint_states_topic", 5, "joint_states_topic must be a string"),
     ("tcp_offset", [0.0, 0.0, 1e300, 0.0, 0.0, 0.0], "tcp_offset must be 6 numbers in [-7, 7]"),
 ]
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
 
 
 @pytest.fixture(scope="module")
@@ -164,20 +157,19 @@ def watched(ros):
     listener.create_subscription(
         DiagnosticArray, "/diagnostics",
         lambda m: got.extend(s for s in m.status if s.name == "delan_ros: estimator"), 10)
-    ex = SingleThreadedExecutor()
-    ex.add_node(listener)
-    assert spin_until(ex, lambda: est.pub_diag.get_subscription_count() >= 1, 20.0)
+    try:
+        with spinning(listener) as ex:  # the estimator is fed by hand (feed), not spun
+            assert spin_until(ex, lambda: est.pub_diag.get_subscription_count() >= 1, 20.0)
 
-    def report() -> DiagnosticStatus:
-        n = len(got)
-        est.publish_diagnostics()
-        assert spin_until(ex, lambda: len(got) > n, 10.0)
-        return got[-1]
+            def report() -> DiagnosticStatus:
+                n = len(got)
+                est.publish_diagnostics()
+                assert spin_until(ex, lambda: len(got) > n, 10.0)
+                return got[-1]
 
-    yield est, report
-    ex.shutdown()
-    listener.destroy_node()
-    est.destroy_node()
+            yield est, report
+    finally:
+        est.destroy_node()
 
 
 def feed(est, d, ks, js_names=NAMES, mc_names=NAMES, js_perm=None, mc_perm=None,
@@ -215,11 +207,11 @@ def test_diagnostics_error_while_samples_have_no_current(watched) -> None:
     est, report = watched
     d = synthesize(load_robot("ur10e"), 1.5, seed=42)
     feed(est, d, range(600), currents=False)  # joint states without effort, no /motor_currents
-    est._emit(est.sync.flush(), time.perf_counter())  # the last ones (end of the stream)
+    est.online.flush()  # the last ones (end of the stream)
     status = report()
     assert status.level == DiagnosticStatus.ERROR, status.message
     assert "600 refused (missing_current" in status.message, status.message
-    assert est.published == 0
+    assert est.online.published == 0
 
 
 def test_diagnostics_warn_on_currents_mislabelled_from_the_start(watched) -> None:
@@ -292,12 +284,12 @@ def test_non_finite_model_output_releases_the_flag_reports_error_and_recovers(ro
         onset = int(np.searchsorted(d.stamps, d.contacts[0].start_ns))
         feed(est, d, range(onset + 50))  # into the contact
         assert spin_until(ex, lambda: len(flags) >= onset + 40, 10.0)
-        assert flags[-1] is True and est._event_open
+        assert flags[-1] is True and est.online.event_open
         poisoned.on = True
         feed(est, d, range(onset + 50, onset + 100))
         assert spin_until(ex, lambda: not flags[-1], 10.0)  # released, no output for 50 samples
         n_out = len(residuals)
-        assert not est._event_open and not est.core.detector.active
+        assert not est.online.event_open and not est.core.detector.active
         status = report()
         assert status.level == DiagnosticStatus.ERROR, status.message
         assert "non-finite estimator state (observer terms" in status.message

@@ -8,7 +8,6 @@ import pytest
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from delan_ros import topics as T  # noqa: E402
@@ -18,34 +17,23 @@ from delan_ros.models.inference import NominalModel  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 from delan_ros.robot.model import load_robot  # noqa: E402
 
-from .rosutil import Player, arrays, joint_state, play, spin_until, wrench  # noqa: E402
+from .rosutil import Player, arrays, joint_state, play, spin_until, spinning, wrench  # noqa: E402
 
 NAMES = list(load_robot("ur10e").joint_names)
 RELIABLE = [Parameter("qos_reliability", value="reliable"), Parameter("qos_depth", value=2000),
             Parameter("collision_without_model", value=True)]  # simulated data: nominal is exact
 
 
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
 @pytest.fixture
 def setup(ros):
     est = EstimatorNode(parameter_overrides=RELIABLE)
     player = Player()
-    ex = SingleThreadedExecutor()
-    ex.add_node(est)
-    ex.add_node(player)
     pubs = [est.pub_current, est.pub_external, est.pub_residual, est.pub_collision]
-    assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1 for p in player.pub.values())
-                      and all(p.get_subscription_count() >= 1 for p in pubs), 20.0)
-    yield est, player, ex
-    ex.shutdown()
-    est.destroy_node()
-    player.destroy_node()
+    with spinning(est, player) as ex:
+        assert spin_until(ex, lambda: all(p.get_subscription_count() >= 1
+                                          for p in player.pub.values())
+                          and all(p.get_subscription_count() >= 1 for p in pubs), 20.0)
+        yield est, player, ex
 
 
 def sample_messages(d, k: int, stamp: int | None = None, reorder: bool = True, with_wrench=True):
@@ -81,8 +69,8 @@ def test_every_sample_gives_four_outputs_with_its_stamp(setup) -> None:
     flags = np.array([m.data for m in player.got[T.COLLISION]])
     np.testing.assert_array_equal(flags, ref.collision)
     assert flags.any() and not flags[:50].any()  # the 150 N contact was flagged, free motion not
-    assert est.sync.stats.dropped_total == 0 and est.sync.stats.without_wrench == 0
-    lat = est.latency_stats()
+    assert est.online.sync.stats.dropped_total == 0 and est.online.sync.stats.without_wrench == 0
+    lat = est.online.latency_stats()
     assert lat["p50"] < 0.05
     diags = []
     sub = player.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 10)
@@ -115,7 +103,7 @@ def test_bad_input_is_skipped_with_warnings_and_the_node_keeps_running(setup) ->
     play(ex, player, msgs)
     first = len(expected)
     assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= first, 30.0), \
-        (len(player.got[T.COLLISION]), first, est.sync.stats)
+        (len(player.got[T.COLLISION]), first, est.online.sync.stats)
     # the bag loops: stamps go back to the start (a sample of the old pass whose current arrives
     # after the first joint state of the new pass is dropped and counted; see docs/estimation.md)
     msgs = []
@@ -125,12 +113,12 @@ def test_bad_input_is_skipped_with_warnings_and_the_node_keeps_running(setup) ->
     play(ex, player, msgs)
     n = len(expected)
     assert spin_until(ex, lambda: len(player.got[T.COLLISION]) >= n, 30.0), \
-        (len(player.got[T.COLLISION]), n, est.sync.stats)
+        (len(player.got[T.COLLISION]), n, est.online.sync.stats)
     stamps, values = arrays(player.got[T.COLLISION_RESIDUAL])
     np.testing.assert_array_equal(stamps, expected)
     assert np.all(np.isfinite(values))
-    assert est.bad_messages == 3
-    assert est.sync.stats.resets == 1
+    assert est.online.bad_messages == 3
+    assert est.online.sync.stats.resets == 1
     text = "\n".join(est.warnings)
     for needle in ("NaN", "lacks joints", "4 values for 6 joint names", "wrench topic silent",
                    "went back"):
@@ -206,7 +194,7 @@ def test_the_robot_comes_from_the_model_and_a_mismatch_is_refused(setup, ur5_mod
             right.on_joint_state(joint_state(s, NAMES, d.q[k], d.qd[k]))
             right.on_currents(joint_state(s, NAMES, effort=d.current[k]))
         # latency_samples 1: the last sample waits for a successor (or the end of the stream)
-        assert right.published == d.stamps.shape[0] - right.config.latency_samples
+        assert right.online.published == d.stamps.shape[0] - right.core.config.latency_samples
         assert np.all(np.isfinite(right.core.observer.residual))
     finally:
         right.destroy_node()
@@ -245,22 +233,18 @@ def test_executable_takes_parameter_changes_over_services(ros) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "delan_ros.nodes.estimator", "--ros-args", "-r",
                              "__node:=estimator_param_services"], env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    node = Node("test_param_client")
-    ex = SingleThreadedExecutor()
-    ex.add_node(node)
     try:
-        client = AsyncParameterClient(node, "estimator_param_services")
-        assert spin_until(ex, client.services_are_ready, 60.0)
-        future = client.set_parameters([Parameter("payload_mass", value=2.5),
-                                        Parameter("model", value="x.pt")])
-        assert spin_until(ex, future.done, 20.0)
-        results = future.result().results
-        assert results[0].successful and not results[1].successful
-        future = client.get_parameters(["payload_mass"])
-        assert spin_until(ex, future.done, 20.0)
-        assert future.result().values[0].double_value == 2.5
+        with spinning(Node("test_param_client")) as ex:
+            client = AsyncParameterClient(ex.get_nodes()[0], "estimator_param_services")
+            assert spin_until(ex, client.services_are_ready, 60.0)
+            future = client.set_parameters([Parameter("payload_mass", value=2.5),
+                                            Parameter("model", value="x.pt")])
+            assert spin_until(ex, future.done, 20.0)
+            results = future.result().results
+            assert results[0].successful and not results[1].successful
+            future = client.get_parameters(["payload_mass"])
+            assert spin_until(ex, future.done, 20.0)
+            assert future.result().values[0].double_value == 2.5
     finally:
         proc.terminate()
         proc.communicate(timeout=30)
-        ex.shutdown()
-        node.destroy_node()

@@ -10,13 +10,6 @@ from rclpy.parameter import Parameter  # noqa: E402
 from delan_ros.nodes.estimator import EstimatorNode  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.shutdown()
-
-
 @pytest.mark.parametrize("params, expected", [
     ({"ur_type": "ur5e"}, "ur5e"),
     ({"robot": "ur3"}, "ur3"),
@@ -26,6 +19,6 @@ def test_ur_type_selects_the_robot(ros, params, expected):
     node = EstimatorNode(parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     try:
         assert node.core.model.robot == expected
-        assert node.core.joint_names == tuple(node.names)
+        assert node.core.joint_names == tuple(node.online.names)
     finally:
         node.destroy_node()
