@@ -53,7 +53,7 @@ estimator:
     # thresholds above are not used: per joint z* x sigma(state) of the model's contact-free
     # residual spread, z* from this one number (docs/estimation.md, "Contact sensing on the real arm")
     false_alarms_per_hour: 0.1
-    contact_statistic: joint  # joint: per-joint thresholds; chi2: chi-square over the joints
+    contact_statistic: force  # force: chi-square on the tool0 force (low-passed); joint: per-joint; chi2: over the joints
     release_ratio: 0.5        # release below this fraction of the threshold ...
     release_s: 0.05           # ... held this long
     collision_without_model: false  # true: detection with the bare nominal model too (false collisions)

@@ -32,7 +32,15 @@ def _run(model: Any, config: Any, rec: Any, test: ContactTest) -> list[tuple]:
     reset = getattr(model, "reset_state", None)
     if callable(reset):  # a model with state (presliding): every recording starts fresh
         reset()
-    core = EstimatorCore(model, replace(config, collision_without_model=True))
+    meta = getattr(model, "meta", None)
+    if isinstance(meta, dict) and "residual_spread" in meta:  # a spread calibrated before: not used
+        model.meta = {k: v for k, v in meta.items() if k != "residual_spread"}
+    try:
+        core = EstimatorCore(model, replace(config, collision_without_model=True))
+    finally:
+        if isinstance(meta, dict):
+            model.meta = meta
+    test.use_jacobian(core.wrench.jacobian)
     core.contact = test
     core.detector = test.detector
     core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
@@ -62,12 +70,13 @@ def fit_model_spread(model: Any, recordings: Sequence[Any], config: Any = None,
         rows = _run(model, config, rec, ContactTest(spread, 1.0, record=True))
         t = np.array([r[0] for r in rows]) * 1e-9
         dev, sig = np.array([r[2] for r in rows]), np.array([r[3] for r in rows])
-        per_run.append((t, dev, sig, regime(np.array([r[1] for r in rows]))))
+        values = {k: statistic(dev, sig, k) for k in STATISTICS if k != "force"}
+        values["force"] = np.array([r[4] for r in rows])
+        per_run.append((t, values, regime(np.array([r[1] for r in rows]))))
     tail = {}
     for k in STATISTICS:  # each regime its own tail (the others' samples count as 0)
         for i, name in enumerate(REGIMES):
-            tail[f"{k}_{name}"] = fit_tail((t, np.where(g == i, statistic(d, s, k), 0.0))
-                                           for t, d, s, g in per_run)
+            tail[f"{k}_{name}"] = fit_tail((t, np.where(g == i, v[k], 0.0)) for t, v, g in per_run)
     spread.tail = tail
     return spread
 
@@ -142,8 +151,9 @@ def thresholds_text(spread: SpreadModel) -> str:
     the sigma floor: the line `delan calibrate` and `delan train` print."""
     from delan_ros.estimation.core import EstimatorConfig
 
-    rate = EstimatorConfig.false_alarms_per_hour
-    levels = ", ".join(f"{regime} {spread.z_threshold(rate, 'joint', regime):.1f}"
-                       for regime in ("rest", "moving", "transient"))
+    rate, kind = EstimatorConfig.false_alarms_per_hour, EstimatorConfig.contact_statistic
+    levels = ", ".join(f"{regime} {spread.z_threshold(rate, kind, regime):.1f}"
+                       for regime in REGIMES)
     floor = "" if spread.floor is None else " ".join(f"{float(x):.2f}" for x in spread.floor)
-    return f"z thresholds at {rate:g} false alarms/h: {levels}; sigma floor [N m] {floor}"
+    return (f"{kind} statistic thresholds at {rate:g} false alarms/h: {levels}; "
+            f"sigma floor [N m] {floor}")

@@ -1,11 +1,14 @@
 """Collision detection against the model's own residual spread (uncertainty.py): per-joint
-thresholds z* sigma_j(x) sample by sample from one target false-alarm rate, or a chi-square over
-the joints; the rest baseline removes the offset of a standing arm. Used by the estimator core when
+thresholds z* sigma_j(x) sample by sample from one target false-alarm rate, a chi-square over
+the joints, or a chi-square on the tool0 force (the low-passed whitened residual projected onto
+what a force at tool0 can make); the rest baseline removes the offset of a standing arm. Used by the estimator core when
 the model file carries a calibrated spread (``delan calibrate``), else the core keeps the static
 thresholds of the params file."""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -16,6 +19,8 @@ from delan_ros.estimation.uncertainty import (
     STATISTICS,
     ContactState,
     SpreadModel,
+    force_basis,
+    force_statistic,
 )
 
 
@@ -46,32 +51,125 @@ class ContactTest:
         self.last_sigma = np.full(6, np.nan)
         self.merge_ns = int(merge_s * 1e9)
         self._released_ns: int | None = None
+        self.jacobian: Callable[[np.ndarray], np.ndarray] | None = None
+        self._zs = np.zeros(6)  # low-passed z of the force statistic
+        self.last_statistic = math.nan
+
+    @property
+    def needs_force(self) -> bool:
+        """The force statistic is computed (it is the test, or calibration records it)."""
+        return self.statistic == "force" or self.records is not None
+
+    def use_jacobian(self, jacobian: Callable[[np.ndarray], np.ndarray]) -> None:
+        """The tool0 Jacobian q (N, 6) -> (N, 6, 6) (rows [v, omega]) of the force statistic."""
+        self.jacobian = jacobian
 
     def reset(self) -> None:
         self.state.reset()
         self.detector.reset()
         self._released_ns = None
+        self._zs[:] = 0.0
+
+    def _force(self, dev: np.ndarray, sigma: np.ndarray, dt: np.ndarray,
+               jv_t: np.ndarray | None) -> np.ndarray:
+        """The force statistic per row (N,) (uncertainty.force_statistic) of z low-passed over
+        ``smooth_s``; NaN without a Jacobian."""
+        if jv_t is None:
+            return np.full(dev.shape[0], np.nan)
+        tau = self.state.settings.smooth_s
+        z = dev / sigma
+        if tau > 0:
+            alpha = (1.0 - np.exp(-np.maximum(dt, 0.0) / tau)).tolist()
+            zs = self._zs
+            for k, a in enumerate(alpha):
+                zs += a * (z[k] - zs)
+                z[k] = zs
+        return force_statistic(z, force_basis(jv_t, sigma))
+
+    def jv_t(self, q: np.ndarray) -> np.ndarray | None:
+        """J_v^T (N, 6, 3) at q (N, 6) for the force statistic, None when not needed or unknown."""
+        if self.jacobian is None or not self.needs_force:
+            return None
+        return np.swapaxes(self.jacobian(np.atleast_2d(q))[:, :3, :], -1, -2)
 
     def step(self, r: np.ndarray, qd: np.ndarray, qdd: np.ndarray, H: np.ndarray, dt: float,
-             stamp_ns: int, detect: bool, a_next: np.ndarray | None = None
-             ) -> tuple[bool, np.ndarray, np.ndarray]:
-        """(flag, r - baseline, sigma) for one sample; ``detect`` False: state only, flag False;
-        ``a_next``: forward velocity step / dt (None when the next sample is not known)."""
-        dev, sigma, f = self.state.update(r, qd, qdd, H, dt, a_next)
-        self.last_sigma = sigma
+             stamp_ns: int, detect: bool, a_next: np.ndarray | None = None,
+             q: np.ndarray | None = None) -> tuple[bool, np.ndarray, np.ndarray]:
+        """(flag, r - baseline, sigma) for one sample: :meth:`run` of one row."""
+        flags, dev, sigma = self.run(r[None], None if q is None else q[None], qd[None], qdd[None],
+                                     H[None], np.array([dt]), np.array([stamp_ns]), detect,
+                                     None if a_next is None else a_next[None])
+        return bool(flags[0]), dev[0], sigma[0]
+
+    def run(self, r: np.ndarray, q: np.ndarray | None, qd: np.ndarray, qdd: np.ndarray,
+            H: np.ndarray, dt: np.ndarray, stamps: np.ndarray, detect: bool,
+            a_next: np.ndarray | None = None, flags: np.ndarray | None = None,
+            dev: np.ndarray | None = None, sigma: np.ndarray | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Flags (N,), r - baseline and sigma (N, 6) of consecutive samples (filled into
+        ``flags``, ``dev``, ``sigma`` when given); ``detect`` False: state only, flags False;
+        ``a_next``: forward velocity steps / dt (None when the next sample is not known); ``q``:
+        the poses, for the force statistic. Features, sigma and the statistic are vectorised; the
+        event state runs row by row only where a threshold is crossed or an event is open."""
+        n = r.shape[0]
+        dt = np.asarray(dt, dtype=float)
+        d, sg, f, regimes = self.state.update_batch(r, qd, qdd, H, dt, a_next)
+        flags = np.zeros(n, dtype=bool) if flags is None else flags
+        flags[:] = False
+        dev = d if dev is None else dev
+        sigma = sg if sigma is None else sigma
+        dev[:], sigma[:] = d, sg
+        if n:
+            self.last_sigma = sigma[-1].copy()
+        force = (self._force(dev, sigma, dt, None if q is None else self.jv_t(q))
+                 if self.needs_force else np.full(n, np.nan))
+        if n:
+            self.last_statistic = float(force[-1])
         if self.records is not None:
-            self.records.append((stamp_ns, f, dev, sigma))
-        if not detect or self.spread is None:
-            return False, dev, sigma
-        level = self.levels[self.state.regime]
+            stamp_list = np.asarray(stamps).tolist()
+            self.records += [(stamp_list[k], None if f is None else f[k], dev[k].copy(),
+                              sigma[k].copy(), float(force[k])) for k in range(n)]
+        if detect and self.spread is not None and n:
+            self._detect(dev, sigma, force, regimes, np.asarray(stamps), flags)
+        return flags, dev, sigma
+
+    def _thresholds(self, dev: np.ndarray, sigma: np.ndarray, force: np.ndarray,
+                    regimes: np.ndarray) -> np.ndarray:
+        """Per-joint thresholds (N, 6) for the detector: z* sigma (``joint``), else every joint
+        at the same ratio |dev_j| / thr_j = sqrt(statistic / level), so the flag follows the
+        statistic."""
+        level = np.asarray(self.levels)[regimes]
         if self.statistic == "joint":
-            thr = level * sigma
-        else:  # every joint at the same ratio sqrt(chi2 / level)
+            return level[:, None] * sigma
+        if self.statistic == "chi2":
             z = dev / sigma
-            norm = float(np.sqrt(z @ z))
-            thr = sigma * np.sqrt(level) * np.maximum(np.abs(z), 1e-12) / max(norm, 1e-12)
+            norm = np.sqrt(np.sum(z * z, axis=1))
+        else:
+            if not np.all(np.isfinite(force)):
+                raise ValueError("contact_statistic force needs the tool Jacobian (use_jacobian)")
+            norm = np.sqrt(force)
+        return np.maximum(np.abs(dev), 1e-12) * (np.sqrt(level) / np.maximum(norm, 1e-12))[:, None]
+
+    def _detect(self, dev: np.ndarray, sigma: np.ndarray, force: np.ndarray,
+                regimes: np.ndarray, stamps: np.ndarray, flags: np.ndarray) -> None:
+        """The event state (detector with hysteresis, merged onsets), row by row where it can
+        change: a row with no threshold crossed, no event open and no merge window open leaves
+        the flag down and skips the detector."""
+        thr = self._thresholds(dev, sigma, force, regimes)
+        with np.errstate(invalid="ignore"):
+            quiet = np.all(np.abs(dev) <= thr, axis=1).tolist()  # NaN: not quiet (the detector resets)
         det = self.detector
-        det.static = thr
+        stamp_list = stamps.tolist()
+        for k, stamp in enumerate(stamp_list):
+            if quiet[k] and not det.active and self._released_ns is None:
+                continue
+            det.static = thr[k]
+            flags[k] = self._event_step(dev[k], stamp)
+        det._last_ns = stamp_list[-1]
+
+    def _event_step(self, dev: np.ndarray, stamp_ns: int) -> bool:
+        """One row through the detector and the merge window; the flag."""
+        det = self.detector
         was, n_events = det.active, len(det.events)
         flag = det.update(dev, np.zeros(6), stamp_ns)
         lingering = self._released_ns is not None and stamp_ns - self._released_ns <= self.merge_ns
@@ -86,7 +184,7 @@ class ContactTest:
         if det.events and (flag or lingering):
             det.events[-1].end_ns = stamp_ns
         if not flag and lingering:
-            return True, dev, sigma
+            return True
         if not flag:
             self._released_ns = None if not lingering else self._released_ns
-        return flag, dev, sigma
+        return flag

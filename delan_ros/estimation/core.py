@@ -31,7 +31,8 @@ from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.model_choice import collision_enabled, model_kind, no_model_warning
 from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver
 from delan_ros.estimation.sync import SyncedSample, SyncPolicy
-from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, tool_jacobian
+from delan_ros.estimation.uncertainty import STATISTICS
+from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, cached_jacobian, tool_jacobian
 from delan_ros.models.inference import DynamicsModel, NominalModel, Prediction
 from delan_ros.models.motor import motor_acceleration
 from delan_ros.robot.model import RobotModel, load_robot
@@ -58,7 +59,7 @@ class EstimatorConfig:
     release_ratio: float = 0.5
     release_s: float = 0.05
     false_alarms_per_hour: float = 0.1  # with a calibrated model (delan calibrate): the one knob
-    contact_statistic: str = "joint"  # joint: per-joint z thresholds; chi2: over the joints
+    contact_statistic: str = "force"  # force: chi-square on the tool0 force; joint: per-joint z; chi2: over the joints
     wrench_gate: bool = True  # with a calibrated model: wrench 0 while no contact is detected
     wrench_max_std: float = 25.0  # [N, N m] directions known worse are unobservable: left out
     max_gap_s: float = 0.1
@@ -87,8 +88,8 @@ class EstimatorConfig:
                 bad.append(reason)
             elif RANGES[name].size:
                 object.__setattr__(self, name, tuple(float(x) for x in RANGES[name].values(value)))
-        if self.contact_statistic not in ("joint", "chi2"):
-            bad.append(f"contact_statistic must be 'joint' or 'chi2', got {self.contact_statistic!r}")
+        if self.contact_statistic not in STATISTICS:
+            bad.append(f"contact_statistic must be one of {STATISTICS}, got {self.contact_statistic!r}")
         if self.latency_samples not in (0, 1) or isinstance(self.latency_samples, bool):
             bad.append(f"latency_samples must be 0 or 1, got {self.latency_samples!r}")
         try:
@@ -257,8 +258,11 @@ class EstimatorCore:
         self._last_step: np.ndarray | None = None  # its backward velocity step / dt
         self.gate_open = True  # collision detection enabled (robot / safety mode, freedrive)
         jac, jac_source = tool_jacobian(model, self.robot)
+        jac = cached_jacobian(jac)  # shared with the contact test's force statistic
         self.wrench_sigma, self.wrench_sigma_source = self._torque_sigma(model)
         self.wrench = WrenchEstimator(jac, self.wrench_sigma, cfg.wrench_config(), jac_source)
+        if self.contact is not None:
+            self.contact.use_jacobian(jac)
 
     def _torque_sigma(self, model: DynamicsModel) -> tuple[np.ndarray, str]:
         """Per-joint free-motion torque std [N m] of the model (stored at training time), else
@@ -521,7 +525,7 @@ class EstimatorCore:
         detect = self.detecting
         dev, sigma = r, None
         if self.contact is not None:
-            flag, dev, sigma = self.contact.step(r, qd, qdd, H, dt, stamp, detect, qdd_motor)
+            flag, dev, sigma = self.contact.step(r, qd, qdd, H, dt, stamp, detect, qdd_motor, q=q)
         else:
             flag = self.detector.update(r, qd, stamp, qdd) if detect else False
         F, std = self.wrench.update(q, dev if self.wrench.config.source == "residual" else tau_ext,
@@ -616,12 +620,9 @@ class EstimatorCore:
         detect = self.detecting
         dev, sigma = residual[a:b], None
         if self.contact is not None:
-            dev, sigma = np.empty((b - a, 6)), out.residual_sigma[a:b]
-            dts = dt.tolist()
-            for k, stamp in enumerate(out.stamps[a:b].tolist()):
-                flags[a + k], dev[k], sigma[k] = self.contact.step(
-                    residual[a + k], qds[k], qdds[k], H[k], dts[k], stamp, detect,
-                    None if qdd_motor is None else qdd_motor[k])
+            _, dev, sigma = self.contact.run(residual[a:b], qs, qds, qdds, H, dt, out.stamps[a:b],
+                                             detect, qdd_motor, flags[a:b], None,
+                                             out.residual_sigma[a:b])
         elif detect:
             for k, stamp in enumerate(out.stamps[a:b].tolist(), start=a):
                 flags[k] = det.update(residual[k], qd[k], stamp, qdds[k - a])

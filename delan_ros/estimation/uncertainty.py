@@ -8,8 +8,9 @@ that state: z_j = (r_j - b_j) / sigma_j(x), with
   ``settle_s``, the residual's offset there (stiction holds whatever the controller last needed; a
   static pose of the UR10e sits at up to 17 N m with 0.4 N m of noise) is taken as the zero and
   tracked slowly (time constant ``baseline_s``), frozen while any |z_j| > ``freeze_z`` (a push is not
-  absorbed), re-taken when the freeze lasts longer than ``hold_s`` (a new offset after a push). 0
-  while the arm moves or settles.
+  absorbed), re-taken when the freeze lasts longer than ``hold_s``, or ``back_s`` after max |z|
+  fell below ``back_ratio`` of its peak (the push is over; the offset it left, stiction after the
+  arm sprang back, is the new zero). 0 while the arm moves or settles.
 * sigma_j(x) = sum_k c_jk f_jk(x), non-negative coefficients fitted to |r_j - b_j| on contact-free
   training data (:func:`fit_spread`), features (all causal):
   ``settled`` (1 at settled rest), ``active`` (1 otherwise), |qd_j|, |qdd_j|, mean_k |qdd_k| (the
@@ -25,8 +26,12 @@ that state: z_j = (r_j - b_j) / sigma_j(x), with
   the training data's statistic (peaks over threshold, exponential tail on 1-s block maxima:
   :meth:`SpreadModel.z_threshold`); per-joint thresholds z* sigma_j(x) follow sample by sample.
 
-Two statistics: ``joint`` (max_j |z_j|, default) and ``chi2`` (sum_j z_j^2, a joint-space test);
-bench/bench_contact_real.py measures both.
+Three statistics: ``joint`` (max_j |z_j|), ``chi2`` (sum_j z_j^2, a joint-space test) and
+``force`` (default): z low-passed over ``smooth_s`` and projected onto the directions a force at
+tool0 can make (the column space of diag(1 / sigma) J_v^T), ||P z||^2, a chi-square test on the
+force (:func:`force_statistic`). A push is a smooth transient of 0.3-0.8 s, the largest contact-free
+excursions are single samples, and the projection ignores the 3 residual directions no tool0 force
+makes; bench/bench_contact_real.py measures all three.
 """
 
 from __future__ import annotations
@@ -40,7 +45,7 @@ import numpy as np
 
 FEATURES = ("settled", "active", "speed", "acceleration", "coupling", "reversal", "transition",
             "after_stop", "glitch")
-STATISTICS = ("joint", "chi2")
+STATISTICS = ("joint", "chi2", "force")
 SECONDS_PER_HOUR = 3600.0
 
 
@@ -56,6 +61,9 @@ class StateSettings:
     baseline_s: float = 0.3  # time constant of the rest baseline [s]
     freeze_z: float = 5.0  # baseline frozen while any |z| exceeds it
     hold_s: float = 3.0  # a freeze longer than this re-takes the baseline
+    back_ratio: float = 1 / 3  # frozen, max |z| fell below this share of its peak (the push ended) ...
+    back_s: float = 0.3  # ... and the freeze lasts this long after: the offset left is the new zero
+    smooth_s: float = 0.05  # time constant of the low-pass on z of the force statistic [s]
 
 
 @dataclass
@@ -81,7 +89,8 @@ class SpreadModel:
         :data:`REGIMES` (:func:`regime`); each regime gets a third of the rate."""
         key = f"{statistic}_{regime}"
         if key not in self.tail:
-            raise ValueError(f"the spread model has no tail for statistic {key!r}")
+            raise ValueError(f"the residual spread has no tail for statistic {key!r} (calibrated "
+                             f"by an older version): re-run `delan calibrate`")
         t = self.tail[key]
         false_alarms_per_hour = false_alarms_per_hour / len(REGIMES)
         rate = max(float(false_alarms_per_hour), 1e-9)
@@ -137,81 +146,155 @@ class ContactState:
         self._fast = np.zeros(6)
         self._settled = False
         self._frozen_s = 0.0
+        self._peak_z = 0.0  # largest max |z| of the current freeze
+        self._back_s = 0.0  # time since max |z| fell below back_ratio x that peak
+        self._calm_s = 0.0  # time since the last freeze
+        self._returned = False  # max |z| fell below back_ratio x its peak since the peak
         self.regime = 2
 
-    def _signals(self, qd: np.ndarray, dt: float) -> tuple[bool, bool, float, float]:
-        """(moving, settled, start / stop feature, after-stop feature) of this sample."""
+    def _signals(self, qd: np.ndarray, dt: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Per row of a batch: moving, settled (bool), the start / stop feature, the after-stop
+        feature and the regime; a scalar recursion over the rows (the rest is vectorised)."""
         st = self.settings
-        moving = float(np.abs(qd).max()) >= st.rest_speed
-        if self._moving is None or moving != self._moving:
-            self._since_change = 0.0
-        else:
-            self._since_change += dt
-        if self._moving and not moving:
-            self._since_stop = 0.0
-        else:
-            self._since_stop += dt
-        self._moving = moving
-        self._still_s = 0.0 if moving else self._still_s + dt
-        settled = self._still_s >= st.settle_s
-        transition = math.exp(-self._since_change / st.transition_s)
-        after = 0.0 if moving else math.exp(-self._since_stop / st.after_stop_s)
-        self.regime = 2 if transition > _TRANSIENT else (0 if settled else 1)
-        return moving, settled, transition, after
+        moving = (np.abs(qd).max(axis=1) >= st.rest_speed).tolist()
+        n = len(moving)
+        settled, since_change, since_stop = np.empty(n, dtype=bool), np.empty(n), np.empty(n)
+        for k, (mv, step) in enumerate(zip(moving, np.asarray(dt, dtype=float).tolist())):
+            if self._moving is None or mv != self._moving:
+                self._since_change = 0.0
+            else:
+                self._since_change += step
+            if self._moving and not mv:
+                self._since_stop = 0.0
+            else:
+                self._since_stop += step
+            self._moving = mv
+            self._still_s = 0.0 if mv else self._still_s + step
+            settled[k] = self._still_s >= st.settle_s
+            since_change[k], since_stop[k] = self._since_change, self._since_stop
+        mv = np.array(moving, dtype=bool)
+        transition = np.exp(-since_change / st.transition_s)
+        after = np.where(mv, 0.0, np.exp(-since_stop / st.after_stop_s))
+        regimes = np.where(transition > _TRANSIENT, 2, np.where(settled, 0, 1))
+        if n:
+            self.regime = int(regimes[-1])
+        return mv, settled, transition, after, regimes
 
     def update(self, r: np.ndarray, qd: np.ndarray, qdd: np.ndarray, H: np.ndarray, dt: float,
                a_next: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """Deviation r - b (6,), sigma (6,) (ones without a spread model) and the features (None
-        unless ``keep_features``); ``a_next``: the forward velocity step / dt when the next sample
-        is known (``latency_samples: 1``: an abrupt stop shows one sample early in the currents)."""
+        """One sample (6,): :meth:`update_batch` of one row."""
+        dev, sigma, f, _ = self.update_batch(r[None], qd[None], qdd[None], H[None],
+                                             np.array([dt]), None if a_next is None else a_next[None])
+        return dev[0], sigma[0], None if f is None else f[0]
+
+    def update_batch(self, r: np.ndarray, qd: np.ndarray, qdd: np.ndarray, H: np.ndarray,
+                     dt: np.ndarray, a_next: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]:
+        """Deviations r - b (N, 6), sigma (N, 6) (ones without a spread model), the features
+        (N, 6, K) (None unless ``keep_features``) and the regimes (N,) of consecutive samples;
+        ``a_next``: the forward velocity step / dt of each when the next sample is known
+        (``latency_samples: 1``: an abrupt stop shows one sample early in the currents). The
+        features and sigma are vectorised; the rest baseline runs row by row where settled."""
         st = self.settings
-        a_raw = (qdd if self._prev_qd is None or dt <= 0 else (qd - self._prev_qd) / dt)
-        self._prev_qd = qd.copy()
-        inertial = np.abs(H @ (a_raw - qdd))
+        n = r.shape[0]
+        dt = np.asarray(dt, dtype=float)
+        prev = np.concatenate([qd[:1] if self._prev_qd is None else self._prev_qd[None], qd[:-1]])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            a_raw = (qd - prev) / dt[:, None]
+        keep = dt > 0
+        if self._prev_qd is None:
+            keep[:1] = False
+        a_raw = np.where(keep[:, None], a_raw, qdd)
+        if n:
+            self._prev_qd = qd[-1].copy()
+        inertial = np.abs(np.einsum("nij,nj->ni", H, a_raw - qdd))
         if a_next is not None:
-            inertial += np.abs(H @ (a_next - qdd))
-        moving, settled, transition, after = self._signals(qd, dt)
+            inertial += np.abs(np.einsum("nij,nj->ni", H, a_next - qdd))
+        moving, settled, transition, after, regimes = self._signals(qd, dt)
         aqd, aqdd = np.abs(qd), np.abs(qdd)
-        reversal = np.exp(-(qd / st.reversal_speed) ** 2) if moving else np.zeros(6)
+        coupling = aqdd.mean(axis=1)
+        reversal = np.where(moving[:, None], np.exp(-(qd / st.reversal_speed) ** 2), 0.0)
         f = None
         if self.keep_features:
-            f = np.empty((6, len(FEATURES)))
-            f[:, 0], f[:, 1] = float(settled), float(not settled)
-            f[:, 2], f[:, 3], f[:, 4] = aqd, aqdd, aqdd.mean()
-            f[:, 5], f[:, 6], f[:, 7], f[:, 8] = reversal, transition, after, inertial
+            f = np.empty((n, 6, len(FEATURES)))
+            f[:, :, 0], f[:, :, 1] = settled[:, None], ~settled[:, None]
+            f[:, :, 2], f[:, :, 3], f[:, :, 4] = aqd, aqdd, coupling[:, None]
+            f[:, :, 5], f[:, :, 6] = reversal, transition[:, None]
+            f[:, :, 7], f[:, :, 8] = after[:, None], inertial
         if self.spread is None:
-            sigma = np.ones(6)
+            sigma = np.ones((n, 6))
         else:
             c = self._c
-            sigma = (c[0] if settled else c[1]) + c[2] * aqd + c[3] * aqdd + c[4] * aqdd.mean() \
-                + c[5] * reversal + c[6] * transition + c[7] * after + c[8] * inertial
+            sigma = np.where(settled[:, None], c[0], c[1]) + c[2] * aqd + c[3] * aqdd \
+                + c[4] * coupling[:, None] + c[5] * reversal + c[6] * transition[:, None] \
+                + c[7] * after[:, None] + c[8] * inertial
             np.maximum(sigma, self._floor, out=sigma)
-        if not settled:
-            self._settled = False
-            self._fast += min(1.0, dt / 0.05) * (r - self._fast)  # what the baseline starts from
+        dev = r.copy()
+        self._baseline_rows(r, sigma, dt, settled, dev)
+        return dev, sigma, f, regimes
+
+    def _baseline_rows(self, r: np.ndarray, sigma: np.ndarray, dt: np.ndarray,
+                       settled: np.ndarray, dev: np.ndarray) -> None:
+        """The rest baseline, row by row: dev -= baseline where settled (in place)."""
+        st = self.settings
+        check = self.spread is not None
+        for k, (ok, step) in enumerate(zip(settled.tolist(), dt.tolist())):
+            if not ok:
+                self._settled = False
+                self._fast += min(1.0, step / 0.05) * (r[k] - self._fast)  # the baseline's start
+                continue
+            if not self._settled:  # just settled: the offset of the last ~50 ms is the zero
+                self._settled, self.baseline[:], self._frozen_s = True, self._fast, 0.0
+            d = r[k] - self.baseline
+            dev[k] = d
+            zmax = float(np.max(np.abs(d) / sigma[k])) if check else 0.0
+            if zmax > st.freeze_z:
+                self._frozen_s += step
+                self._calm_s = 0.0
+                self._peak_z = max(self._peak_z, zmax)
+                self._returned |= zmax < st.back_ratio * self._peak_z  # the push has ended
+                self._back_s += step if self._returned else 0.0
+                # a new offset (stiction after a push, the arm sprung back): re-take it
+                if self._frozen_s > st.hold_s or self._back_s >= st.back_s:
+                    self.baseline[:], self._frozen_s = r[k], 0.0
+                    self._peak_z, self._back_s, self._returned = 0.0, 0.0, False
+            else:
+                self._frozen_s = 0.0
+                self._calm_s += step
+                self._back_s += step if self._returned else 0.0
+                if self._calm_s > st.back_s:  # a dip below freeze_z keeps the push's peak
+                    self._peak_z, self._back_s, self._returned = 0.0, 0.0, False
+                self.baseline += min(1.0, step / st.baseline_s) * d
+        if settled.size and not settled[-1]:
             self.baseline[:] = 0.0
-            return r.copy(), sigma, f
-        if not self._settled:  # just settled: the offset of the last ~50 ms is the zero
-            self._settled, self.baseline[:], self._frozen_s = True, self._fast, 0.0
-        dev = r - self.baseline
-        if self.spread is not None and np.any(np.abs(dev) > st.freeze_z * sigma):
-            self._frozen_s += dt
-            if self._frozen_s > st.hold_s:  # a new offset (stiction after a push): re-take it
-                self.baseline[:], self._frozen_s = r, 0.0
-        else:
-            self._frozen_s = 0.0
-            self.baseline += min(1.0, dt / st.baseline_s) * dev
-        return dev, sigma, f
 
 
 _TRANSIENT = math.exp(-1.0)  # start / stop feature above it: the transient regime
 
 
 def statistic(dev: np.ndarray, sigma: np.ndarray, kind: str) -> np.ndarray:
-    """Test statistic per sample (N,) from deviations and sigmas (N, 6)."""
+    """Test statistic ``joint`` or ``chi2`` per sample (N,) from deviations and sigmas (N, 6)
+    (``force``: :func:`force_statistic`)."""
     z = dev / sigma
     return np.max(np.abs(z), axis=-1) if kind == "joint" else np.sum(z * z, axis=-1)
+
+
+def force_basis(jv_t: np.ndarray, sigma: np.ndarray) -> np.ndarray:
+    """Orthonormal basis (N, 6, 3) of the whitened torques a tool0 force can make:
+    diag(1 / sigma) J_v^T for J_v^T (N, 6, 3) (tool0 linear rows of the Jacobian, transposed) and
+    sigma (N, 6). Householder QR: orthonormal also where J_v^T loses rank (then it spans a little
+    more than the force directions, never less)."""
+    q, _ = np.linalg.qr(jv_t / sigma[..., :, None])
+    return q
+
+
+def force_statistic(z: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """||P z||^2 per sample (N,): the whitened (low-passed) deviations z (N, 6) projected onto the
+    force directions ``basis`` (:func:`force_basis`); chi-square with 3 degrees of freedom for
+    white unit z."""
+    w = np.einsum("nji,nj->ni", basis, z)
+    return np.sum(w * w, axis=-1)
 
 
 def fit_spread(features: np.ndarray, dev: np.ndarray, settings: StateSettings | None = None,

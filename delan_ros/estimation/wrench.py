@@ -76,6 +76,21 @@ def tool_jacobian(model: Any, robot: Any) -> tuple[Jacobian, str]:
     return nominal, "nominal"
 
 
+def cached_jacobian(jacobian: Jacobian) -> Jacobian:
+    """``jacobian`` remembering its last call: the contact test's force statistic and the wrench
+    ask for the same rows one after the other, so they are computed once."""
+    last: list[np.ndarray] = []
+
+    def cached(q: np.ndarray) -> np.ndarray:
+        if last and last[0].shape == q.shape and np.array_equal(last[0], q):
+            return last[1]
+        J = jacobian(q)
+        last[:] = [np.array(q, copy=True), J]
+        return J
+
+    return cached
+
+
 @dataclass(frozen=True)
 class WrenchConfig:
     """Settings of the wrench estimate (ROS parameters ``wrench_*`` of params/estimator.yaml)."""

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from delan_ros.data.importers import import_csv
-from delan_ros.estimation.contacts import add_push, push_profile
+from delan_ros.estimation.contact_test import ContactTest, spread_of
+from delan_ros.estimation.contacts import add_push, push_profile, push_schedule
+from delan_ros.data.bagreader import read_bag
 from delan_ros.estimation.core import (
     EstimatorConfig,
     EstimatorCore,
@@ -48,6 +50,32 @@ def test_20n_push_at_rest_on_a_real_static_pose_is_detected(bundled, ur10e_real,
     assert len(starts) == 1 and 4.0 <= starts[0] <= 4.9, starts
 
 
+def test_20n_pushes_on_a_moving_real_arm_are_detected(bundled, ur10e_real) -> None:
+    """The two held-out test_same runs (56 s each, moving throughout) with seeded 20 N pushes
+    (bench/bench_contact_real.py's schedule, seed 0): at least half of the observable pushes are
+    flagged within the push (+ 0.3 s), and no event starts outside a push (main, per-joint
+    thresholds: 1 of 21)."""
+    found, observable = 0, 0
+    for run in ("ur-20_02_19_14harm50sec", "ur-20_02_19_15harm50sec"):
+        rec, _ = import_csv(ur10e_real / "identification_data" / f"{run}.csv", "ur10e")
+        t = (rec.stamps - rec.stamps[0]) * 1e-9
+        pushes = push_schedule(t, np.random.default_rng(0), 20.0)
+        current, _, tau = add_push(bundled.robot_model, rec.q, rec.current, push_profile(t, pushes)[0])
+        bundled.reset_state()
+        out = _core(bundled).process_batch(rec.stamps, rec.q, rec.qd, current)
+        for p in pushes:
+            inside = (t >= p["start"]) & (t <= p["start"] + p["duration"])
+            if np.abs(tau[inside]).max() >= 5.0 and np.abs(rec.qd[inside]).max() >= 0.01:
+                observable += 1
+                window = (t >= p["start"]) & (t <= p["start"] + p["duration"] + 0.3)
+                found += bool(out.collision[window].any())
+        for e in out.events:
+            start = (e.start_ns - rec.stamps[0]) * 1e-9
+            assert any(p["start"] <= start <= p["start"] + p["duration"] + 0.3 for p in pushes), start
+    assert observable >= 15
+    assert found >= 0.5 * observable, (found, observable)
+
+
 def test_no_event_at_the_end_of_a_real_run(bundled, ur10e_real) -> None:
     """The last 12 s of the held-out test_same run ur-20_02_19_14harm50sec: the excitation program
     stops at ~52.2 s (velocities snap to 0, a glitch sample, the currents settle): no event (main
@@ -79,3 +107,43 @@ def test_wrench_stays_bounded_through_an_ill_conditioned_stretch(bundled, ur10e_
     assert np.max(out.wrench_std[:, :3]) >= 20.0  # the unobservable direction says so
     if gate:
         assert out.events == [] and force.max() == 0.0
+
+
+@pytest.mark.parametrize("statistic", ["force", "joint", "chi2"])
+def test_contact_test_per_sample_equals_vectorised(bundled, statistic) -> None:
+    """The bundled real bag (moving, then a stop and rest) with an 81 N push, through the
+    calibrated contact test: one sample at a time (the node) and in chunks (replay's vectorised
+    path) give the same flags, deviations, sigma and events."""
+    rec = read_bag(resource_dir("bags") / "ur10e_identification_slice.mcap", robot="ur10e",
+                   extras=False, kinematics=False)
+    t = (rec.stamps - rec.stamps[0]) * 1e-9
+    push = {"start": 2.0, "duration": 0.6, "force": np.array([50.0, -40.0, -50.0])}
+    current, _, _ = add_push(bundled.robot_model, rec.q, rec.current, push_profile(t, [push])[0])
+    config = EstimatorConfig.from_params({**load_estimator_params(), "contact_statistic": statistic})
+    bundled.reset_state()
+    core = EstimatorCore(bundled, config)
+    out = core.process_batch(rec.stamps, rec.q, rec.qd, current)
+    H = bundled.robot_model.mass_matrix_batch(rec.q)
+    dt = np.diff(t, prepend=t[0] - 0.002)
+    a_next = np.vstack([np.diff(rec.qd, axis=0) / dt[1:, None], np.zeros((1, 6))])
+    stamps = rec.stamps.tolist()
+
+    def fresh():
+        test = ContactTest(spread_of(bundled), config.false_alarms_per_hour, statistic)
+        test.use_jacobian(core.wrench.jacobian)
+        return test
+
+    one = fresh()
+    rows = [one.step(out.residual[k], rec.qd[k], out.qdd[k], H[k], dt[k], stamps[k], True,
+                     a_next[k], q=rec.q[k]) for k in range(len(stamps))]
+    chunked = fresh()
+    parts = [chunked.run(out.residual[a:b], rec.q[a:b], rec.qd[a:b], out.qdd[a:b], H[a:b], dt[a:b],
+                         rec.stamps[a:b], True, a_next[a:b])
+             for a, b in zip(range(0, len(stamps), 700), range(700, len(stamps) + 700, 700))]
+    assert one.detector.events, "the push makes an event"
+    np.testing.assert_array_equal([r[0] for r in rows], np.concatenate([p[0] for p in parts]))
+    for i in (1, 2):
+        np.testing.assert_allclose(np.array([r[i] for r in rows]),
+                                   np.concatenate([p[i] for p in parts]), rtol=0, atol=1e-9)
+    assert [(e.start_ns, e.end_ns, e.peak_joint, e.joints) for e in one.detector.events] == \
+        [(e.start_ns, e.end_ns, e.peak_joint, e.joints) for e in chunked.detector.events]
