@@ -19,7 +19,6 @@ from delan_ros.estimation.uncertainty import (
     STATISTICS,
     ContactState,
     SpreadModel,
-    force_basis,
     force_statistic,
 )
 
@@ -84,7 +83,7 @@ class ContactTest:
             for k, a in enumerate(alpha):
                 zs += a * (z[k] - zs)
                 z[k] = zs
-        return force_statistic(z, force_basis(jv_t, sigma))
+        return force_statistic(z, jv_t, sigma)
 
     def jv_t(self, q: np.ndarray) -> np.ndarray | None:
         """J_v^T (N, 6, 3) at q (N, 6) for the force statistic, None when not needed or unknown."""
@@ -156,8 +155,7 @@ class ContactTest:
         change: a row with no threshold crossed, no event open and no merge window open leaves
         the flag down and skips the detector."""
         thr = self._thresholds(dev, sigma, force, regimes)
-        with np.errstate(invalid="ignore"):
-            quiet = np.all(np.abs(dev) <= thr, axis=1).tolist()  # NaN: not quiet (the detector resets)
+        quiet = (np.abs(dev) <= thr).all(axis=1).tolist()  # NaN: not quiet (the detector resets)
         det = self.detector
         stamp_list = stamps.tolist()
         for k, stamp in enumerate(stamp_list):

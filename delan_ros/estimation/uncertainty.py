@@ -199,21 +199,22 @@ class ContactState:
         st = self.settings
         n = r.shape[0]
         dt = np.asarray(dt, dtype=float)
-        prev = np.concatenate([qd[:1] if self._prev_qd is None else self._prev_qd[None], qd[:-1]])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a_raw = (qd - prev) / dt[:, None]
+        prev = np.empty_like(qd)
+        prev[1:] = qd[:-1]
         keep = dt > 0
         if self._prev_qd is None:
-            keep[:1] = False
-        a_raw = np.where(keep[:, None], a_raw, qdd)
+            prev[:1], keep[:1] = qd[:1], False
+        else:
+            prev[:1] = self._prev_qd
+        a_raw = np.where(keep[:, None], (qd - prev) / np.where(keep, dt, 1.0)[:, None], qdd)
         if n:
             self._prev_qd = qd[-1].copy()
-        inertial = np.abs(np.einsum("nij,nj->ni", H, a_raw - qdd))
+        inertial = np.abs((H @ (a_raw - qdd)[:, :, None])[:, :, 0])
         if a_next is not None:
-            inertial += np.abs(np.einsum("nij,nj->ni", H, a_next - qdd))
+            inertial += np.abs((H @ (a_next - qdd)[:, :, None])[:, :, 0])
         moving, settled, transition, after, regimes = self._signals(qd, dt)
         aqd, aqdd = np.abs(qd), np.abs(qdd)
-        coupling = aqdd.mean(axis=1)
+        coupling = np.add.reduce(aqdd, axis=1) / aqdd.shape[1]  # mean |qdd| (cheaper than .mean)
         reversal = np.where(moving[:, None], np.exp(-(qd / st.reversal_speed) ** 2), 0.0)
         f = None
         if self.keep_features:
@@ -271,6 +272,7 @@ class ContactState:
 
 
 _TRANSIENT = math.exp(-1.0)  # start / stop feature above it: the transient regime
+_EYE3 = np.eye(3)
 
 
 def statistic(dev: np.ndarray, sigma: np.ndarray, kind: str) -> np.ndarray:
@@ -280,21 +282,18 @@ def statistic(dev: np.ndarray, sigma: np.ndarray, kind: str) -> np.ndarray:
     return np.max(np.abs(z), axis=-1) if kind == "joint" else np.sum(z * z, axis=-1)
 
 
-def force_basis(jv_t: np.ndarray, sigma: np.ndarray) -> np.ndarray:
-    """Orthonormal basis (N, 6, 3) of the whitened torques a tool0 force can make:
-    diag(1 / sigma) J_v^T for J_v^T (N, 6, 3) (tool0 linear rows of the Jacobian, transposed) and
-    sigma (N, 6). Householder QR: orthonormal also where J_v^T loses rank (then it spans a little
-    more than the force directions, never less)."""
-    q, _ = np.linalg.qr(jv_t / sigma[..., :, None])
-    return q
-
-
-def force_statistic(z: np.ndarray, basis: np.ndarray) -> np.ndarray:
+def force_statistic(z: np.ndarray, jv_t: np.ndarray, sigma: np.ndarray) -> np.ndarray:
     """||P z||^2 per sample (N,): the whitened (low-passed) deviations z (N, 6) projected onto the
-    force directions ``basis`` (:func:`force_basis`); chi-square with 3 degrees of freedom for
-    white unit z."""
-    w = np.einsum("nji,nj->ni", basis, z)
-    return np.sum(w * w, axis=-1)
+    torques a tool0 force can make, the columns of A = diag(1 / sigma) J_v^T (J_v^T (N, 6, 3): the
+    tool0 linear rows of the Jacobian, transposed; sigma (N, 6)): w^T (A^T A)^-1 w with w = A^T z,
+    chi-square with 3 degrees of freedom for white unit z. A ridge of 1e-9 trace(A^T A) keeps it
+    finite where J_v^T loses rank (w has no part along a lost direction)."""
+    A = jv_t / sigma[..., :, None]
+    At = np.swapaxes(A, -1, -2)
+    G = At @ A
+    G += (1e-9 * np.trace(G, axis1=-2, axis2=-1) + 1e-300)[..., None, None] * _EYE3
+    w = At @ z[..., :, None]
+    return (np.swapaxes(w, -1, -2) @ np.linalg.solve(G, w))[..., 0, 0]
 
 
 def fit_spread(features: np.ndarray, dev: np.ndarray, settings: StateSettings | None = None,
