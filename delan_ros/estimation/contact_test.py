@@ -113,11 +113,18 @@ class ContactTest:
         n = r.shape[0]
         dt = np.asarray(dt, dtype=float)
         d, sg, f, regimes = self.state.update_batch(r, qd, qdd, H, dt, a_next)
-        flags = np.zeros(n, dtype=bool) if flags is None else flags
-        flags[:] = False
-        dev = d if dev is None else dev
-        sigma = sg if sigma is None else sigma
-        dev[:], sigma[:] = d, sg
+        if flags is None:
+            flags = np.zeros(n, dtype=bool)
+        else:
+            flags[:] = False
+        if dev is None:
+            dev = d
+        else:
+            dev[:] = d
+        if sigma is None:
+            sigma = sg
+        else:
+            sigma[:] = sg
         if n:
             self.last_sigma = sigma[-1].copy()
         force = (self._force(dev, sigma, dt, None if q is None else self.jv_t(q))
