@@ -25,8 +25,8 @@ sys.path.insert(0, str(ROOT / "test"))  # the test-only generator: test/diagnose
 from delan_ros.diagnose import diagnose  # noqa: E402
 from delan_ros.diagnose.plausibility import implausible  # noqa: E402
 from delan_ros.robot import load_robot  # noqa: E402
-from delan_ros.sim.catalogue import COMPONENTS  # noqa: E402
-from delan_ros.sim.effects import validate_effects  # noqa: E402
+from delan_ros.sim.catalogue import CATALOGUE  # noqa: E402
+from delan_ros.sim.effects import Effects  # noqa: E402
 from diagnose import randomsuite  # noqa: E402
 
 
@@ -80,9 +80,9 @@ def implausible_count(rows: list[dict]) -> int:
     for row in rows:
         robot = load_robot(row["robot"])
         for name, found in row["reported"].items():
-            params = validate_effects({name: found["parameters"]})[name]
-            joints = found["joints"] if COMPONENTS[name].per_joint else list(range(6))
-            count += bool(implausible(name, params, joints, robot))
+            params = Effects.from_dict({name: found["parameters"]})
+            joints = found["joints"] if CATALOGUE.component(name).per_joint else list(range(6))
+            count += bool(implausible(params, name, joints, robot))
     return count
 
 

@@ -145,17 +145,15 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 
 def _run_simulate(args: argparse.Namespace) -> int:
     from delan_ros.sim.overlay import load_overlay
-    from delan_ros.sim.effects import parse_effect_spec, validate_effects
+    from delan_ros.sim.effects import Effects, parse_effect_spec
     from delan_ros.sim.motor import NoiseModel
     from delan_ros.sim.simulate import SimConfig, simulate
 
-    effects: dict = {}
+    effects = Effects.none()
     if args.effects is not None:  # a params overlay (delan diagnose --write-overlay) or bare effects
-        effects.update(load_overlay(args.effects, args.robot))
-    for text in args.effect:
-        name, params = parse_effect_spec(text)
-        effects[name] = params
-    validate_effects(effects)
+        effects = load_overlay(args.effects, args.robot)  # validated there, once
+    given = dict(parse_effect_spec(text) for text in args.effect)
+    effects = effects.union(Effects.from_dict(given))  # the --effect ones validated here, once
     config = SimConfig(robot=args.robot, trajectories=args.trajectories, duration=args.duration,
                        rate_hz=args.rate, sim_rate_hz=args.sim_rate, trajectory=args.trajectory,
                        scenario=args.scenario, magnitude=args.magnitude, preset=args.preset,

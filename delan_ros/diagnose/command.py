@@ -35,7 +35,7 @@ def diagnose_data(data: DiagnoseData, robot: str, *, report: str | Path | None =
     check_writable(report, overlay_out, markdown_beside(report) if report is not None else None)
     check_writable(plots, folder=True)
     robot_model = load_robot(robot)
-    base = load_overlay(extends, robot_model.name) if extends else {}
+    base = load_overlay(extends, robot_model.name) if extends else None
     learned = None
     if model is not None:  # a bad model file fails before the work
         from delan_ros.models.inference import load_model

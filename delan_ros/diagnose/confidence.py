@@ -7,8 +7,9 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from delan_ros.diagnose.lookalikes import PAIR, lookalikes, nested_in
+from delan_ros.diagnose.lookalikes import lookalikes, nested_in, pairs_with
 from delan_ros.diagnose.scoring import Candidate, paired_t
+from delan_ros.sim.catalogue import Catalogue
 
 
 def phi(z: float) -> float:
@@ -16,8 +17,8 @@ def phi(z: float) -> float:
     return 0.5 * (1.0 + math.erf(z / math.sqrt(2.0)))
 
 
-def lookalike_confidence(best: Candidate, cands: Mapping[str, Candidate], t_crit: float,
-                         better: Callable[[Candidate, Candidate], tuple[bool, float]]
+def lookalike_confidence(catalogue: Catalogue, best: Candidate, cands: Mapping[str, Candidate],
+                         t_crit: float, better: Callable[[Candidate, Candidate], tuple[bool, float]]
                          ) -> tuple[float, list[dict[str, Any]]]:
     """Probability-like confidence that ``best`` (not a look-alike) explains the gain, and its
     alternatives (each look-alike's held-out gain and z against ``best``).
@@ -26,9 +27,7 @@ def lookalike_confidence(best: Candidate, cands: Mapping[str, Candidate], t_crit
     """
     conf = phi(best.t_stat - t_crit) if best.t_stat < 1e5 else 1.0
     alternatives = []
-    others = list(lookalikes(best.name))
-    if best.name in PAIR.split("+"):
-        others.append(PAIR)
+    others = list(lookalikes(catalogue, best.name)) + pairs_with(catalogue, best.name)
     for other in others:
         cand = cands.get(other)
         if cand is None:
@@ -39,9 +38,9 @@ def lookalike_confidence(best: Candidate, cands: Mapping[str, Candidate], t_crit
                              "valid": bool(cand.valid)})
         if not cand.valid:  # not significant anywhere, or excluded (a Stribeck with s <= c)
             continue
-        if nested_in(best.name, other):  # best is the simpler one: the richer one not better
+        if nested_in(catalogue, best.name, other):  # best is the simpler one: the richer one not better
             p = phi(t_crit - better(best, cand)[1])
-        elif nested_in(other, best.name):  # best is the richer one: better than the simpler
+        elif nested_in(catalogue, other, best.name):  # best is the richer one: better than the simpler
             p = phi(better(cand, best)[1] - t_crit)
         else:
             p = phi(z)

@@ -15,15 +15,15 @@ velocity by a grid plus golden-section search.
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from delan_ros.diagnose.data import Split
-from delan_ros.diagnose.terms import Context, per_joint
+from delan_ros.diagnose.terms import Context
 from delan_ros.sim import effects as fx
-from delan_ros.sim.catalogue import COMPONENTS, component
+from delan_ros.sim.effects import Effects, EffectsLike, as_effects
 
 LOG = logging.getLogger(__name__)
 
@@ -37,7 +37,7 @@ class Fit:
     Attributes:
         joints: effect -> (6,) bool mask of the joints it acts on (all True for shared effects).
         theta: effect -> per-joint (6, k) parameters (0 off the mask) or shared (k,) parameters.
-        kappa: (6,) g_base / g_true (1 without drive_gain_error).
+        kappa: (6,) g_base / g_true (1 without a gain effect: the component's ``fit = "gain"``).
         delay: added delay [s] (total = base delay + delay).
         searched: effect -> its searched nonlinear parameter (the component's ``search``: the
             Stribeck velocity, the Dahl length), a float, or the base model's value.
@@ -53,26 +53,30 @@ class Fit:
     pred: np.ndarray | None = None
     train_loss: float = float("inf")
 
-    @property
-    def v_s(self) -> float | None:
-        """The Stribeck velocity [rad/s] or None."""
-        return self.searched.get("stribeck")
+    def replaced(self, **changes: Any) -> Fit:
+        """A copy with ``changes`` (fields)."""
+        return replace(self, **changes)
 
 
-def _linear(torque_side: bool) -> list[str]:
+def _linear(ctx: Context, torque_side: bool) -> list[str]:
     """Registered linear effects of the torque side (model / torque stage) or of the current side."""
-    return [name for name, c in COMPONENTS.items() if c.fit == "linear"
+    return [c.name for c in ctx.catalogue if c.fit == "linear"
             and (c.acts_on in ("model", "torque")) == torque_side]
+
+
+def _of_fit(ctx: Context, joints: Mapping[str, Any], kind: str) -> str | None:
+    """The effect in ``joints`` the diagnosis fits as ``kind`` (``gain``, ``delay``), or None."""
+    return next((name for name in joints if ctx.component(name).fit == kind), None)
 
 
 def _linear_blocks(ctx: Context, joints: Mapping[str, np.ndarray], searched: Mapping[str, Any],
                    torque_side: bool = True) -> list[tuple[str, np.ndarray, np.ndarray | None]]:
     """(name, columns (N, 6, k), joint mask or None for shared) of the linear effects fitted."""
     blocks = []
-    for name in _linear(torque_side):
+    for name in _linear(ctx, torque_side):
         if name in joints:
-            cols = ctx.columns(name, searched.get(name) if component(name).search else None)
-            blocks.append((name, cols, joints[name] if per_joint(name) else None))
+            cols = ctx.columns(name, searched.get(name) if ctx.component(name).search else None)
+            blocks.append((name, cols, joints[name] if ctx.per_joint(name) else None))
     return blocks
 
 
@@ -92,7 +96,7 @@ def _torque_sum(ctx: Context, blocks: list, theta: Mapping[str, np.ndarray],
     total = ctx.i0.copy() if base is None else base.copy()
     if base is None:
         for name in joints:
-            if component(name).fit == "given":
+            if ctx.component(name).fit == "given":
                 total += ctx.columns(name)[:, :, 0]
     total = _block_sum(blocks, theta, total)
     return total + _corrections(ctx, joints, theta)
@@ -103,8 +107,8 @@ def _corrections(ctx: Context, joints: Mapping[str, np.ndarray], theta: Mapping[
     """Exact minus linear currents of the nonlinear effects (payload inertia, exact tilt)."""
     out: np.ndarray | float = 0.0
     for name in joints:
-        if name in theta and component(name).acts_on in ("model", "torque"):
-            corr = component(name).correction(ctx, theta[name], theta)
+        if name in theta and ctx.component(name).acts_on in ("model", "torque"):
+            corr = ctx.component(name).correction(ctx, theta[name], theta)
             if corr is not None:
                 out = out + corr
     return out
@@ -153,7 +157,8 @@ class _Solver:
         bar_theta = {name: theta.get(name, _zeros(name, cols, mask)) for name, cols, mask in blocks}
         fixed = self.fixed
         inertia_fixed = self._corrections_at(theta)
-        t_bar = _torque_sum(ctx, blocks, bar_theta, joints) if "drive_gain_error" in joints else None
+        gain_name = _of_fit(ctx, joints, "gain")
+        t_bar = _torque_sum(ctx, blocks, bar_theta, joints) if gain_name is not None else None
         target = self.meas - ctx.o0 - shift(kappa * (fixed + inertia_fixed), d_total, rows)
 
         # Columns: shared ones act on every joint, per-joint ones on a single joint, so the normal
@@ -164,7 +169,7 @@ class _Solver:
         own_index: list[list[int]] = [[] for _ in range(6)]
         own_layout: list[tuple[str, int, int]] = []
         for name, cols, mask in blocks:
-            shifted = ctx.shifted_columns(name, searched.get(name) if component(name).search else None,
+            shifted = ctx.shifted_columns(name, searched.get(name) if ctx.component(name).search else None,
                                           d_total,
                                           rows) * kappa[None, :, None]
             for p in range(cols.shape[2]):
@@ -176,12 +181,12 @@ class _Solver:
                         own[j].append(shifted[:, j, p])
                         own_index[j].append(len(own_layout))
                         own_layout.append((name, int(j), p))
-        if t_bar is not None:
+        if t_bar is not None and gain_name is not None:
             shifted = shift(t_bar, d_total, rows)
-            for j in np.flatnonzero(joints["drive_gain_error"]):
+            for j in np.flatnonzero(joints[gain_name]):
                 own[j].append(shifted[:, j])
                 own_index[j].append(len(own_layout))
-                own_layout.append(("drive_gain_error", int(j), 0))
+                own_layout.append((gain_name, int(j), 0))
         current_blocks = _linear_blocks(ctx, joints, searched, torque_side=False)
         for name, cols, mask in current_blocks:
             shifted = ctx.shifted_columns(name, None, d_total, rows)
@@ -218,7 +223,7 @@ class _Solver:
         for name, cols, mask in blocks + current_blocks:
             new_theta[name] = _zeros(name, cols, mask)
         for value, (name, j, p) in zip(x, layout):
-            if name == "drive_gain_error":
+            if name == gain_name:
                 new_kappa[j] = kappa[j] + value
             elif j < 0:
                 new_theta[name][p] = value
@@ -238,7 +243,7 @@ def _lower_bounds(ctx: Context, layout: list[tuple[str, int, int]]) -> np.ndarra
     (base + change >= 0), else -inf."""
     lower = np.full(len(layout), -np.inf)
     for k, (name, j, p) in enumerate(layout):
-        comp = COMPONENTS.get(name)
+        comp = ctx.component(name) if name in ctx.catalogue else None
         if j >= 0 and comp is not None and comp.nonnegative:
             base = ctx.base.get(name)
             lower[k] = -float(np.asarray(base[comp.params[p].name])[j]) if base else 0.0
@@ -317,20 +322,21 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
         joints: effect -> (6,) joint mask.
         split: fit / held-out split (only ``split.train`` is used).
         init: starting values (accepted effects keep their delay / v_s unless searched).
-        search: effects whose nonlinear parameter is searched (``time_delay`` and the components
-            with a ``search`` parameter).
+        search: effects whose nonlinear parameter is searched (the delay, ``fit = "delay"``, and
+            the components with a ``search`` parameter).
     Returns:
         :class:`Fit` with predictions on all samples.
     """
     joints = {k: np.asarray(v, dtype=bool) for k, v in joints.items()}
     solver = _Solver(ctx, split, joints)
     theta = {k: v.copy() for k, v in (init.theta if init else {}).items() if k in joints}
-    kappa = init.kappa.copy() if init is not None and "drive_gain_error" in joints else np.ones(6)
-    delay = init.delay if init is not None and "time_delay" in joints else 0.0
+    gain_name, delay_name = _of_fit(ctx, joints, "gain"), _of_fit(ctx, joints, "delay")
+    kappa = init.kappa.copy() if init is not None and gain_name is not None else np.ones(6)
+    delay = init.delay if init is not None and delay_name is not None else 0.0
     searched: dict[str, Any] = {}  # effect -> its searched parameter (the base model's is kept)
     from_base: set[str] = set()
     for name in joints:
-        comp = component(name)
+        comp = ctx.component(name)
         if comp.search is None:
             continue
         base_value = ctx.base.get(name, {}).get(comp.search)
@@ -341,29 +347,29 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
             searched[name] = init.searched[name]
         else:
             searched[name] = comp.search_default
-    iterative = any(k in joints for k in ("drive_gain_error", "payload", "gravity_tilt"))
+    iterative = any(ctx.component(k).fit == "gain" or ctx.component(k).iterative for k in joints)
     n_outer = 6 if iterative else 1
     result = None
     last = np.inf
     for it in range(n_outer):
-        if it == 0 or (it == 1 and "drive_gain_error" in joints):
+        if it == 0 or (it == 1 and gain_name is not None):
             # a global grid for a new effect, a local bracket around an accepted one's value;
             # again once the drive gains have moved from their start (the loss in delay and v_s
             # depends on them)
-            if "time_delay" in joints and "time_delay" in search:
+            if delay_name is not None and delay_name in search:
                 lo, hi = DELAY_RANGE[0] - ctx.d0, DELAY_RANGE[1] - ctx.d0
                 n_grid = 11
-                if init is not None and "time_delay" in init.joints:
+                if init is not None and delay_name in init.joints:
                     lo, hi, n_grid = max(lo, delay - 0.005), min(hi, delay + 0.005), 3
                 delay = _line_search(lambda d: solver.step(d, searched, kappa, theta,
                                                            linearised=True).loss, lo, hi, n_grid)
             for name in [n for n in searched if n in search and n not in from_base]:
-                lo, hi = component(name).search_range
+                lo, hi = ctx.component(name).search_range
                 n_grid = 10
                 if init is not None and name in init.joints and init.searched.get(name) is not None:
                     value = float(searched[name])
                     lo, hi, n_grid = max(lo, value / 1.5), min(hi, value * 1.5), 3
-                quantum = component(name).search_quantum
+                quantum = ctx.component(name).search_quantum
                 searched[name] = _quantized(_line_search(
                     lambda v: solver.step(delay, {**searched, name: _quantized(v, quantum)}, kappa,
                                           theta, linearised=True).loss, lo, hi, n_grid, log=True),
@@ -384,38 +390,41 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
 # -- catalogue parameters ---------------------------------------------------------------------------
 def delta_effects(ctx: Context, fit: Fit) -> dict[str, dict[str, Any]]:
     """The fitted effects as catalogue parameters, as changes on top of the base model (each
-    component's ``report``). ``drive_gain_error`` reports the true gains (base gain / kappa),
-    ``time_delay`` the added delay. Effects with nothing left (no joints, zero tilt) are omitted."""
+    component's ``report``: a gain effect reports the true gains, base gain / kappa, a delay the
+    added delay). Effects with nothing left (no joints, zero tilt) are omitted."""
     out: dict[str, dict[str, Any]] = {}
     for name, mask in fit.joints.items():
-        params = component(name).report(ctx, fit, mask)
+        params = ctx.component(name).report(ctx, fit, mask)
         if params is not None:
             out[name] = params
     return out
 
 
-def merge_effects(base: Mapping[str, Mapping[str, Any]],
-                  delta: Mapping[str, Mapping[str, Any]], *, check: bool = True
-                  ) -> dict[str, dict[str, Any]]:
+def merge_effects(base: EffectsLike, delta: Mapping[str, Mapping[str, Any]], *, check: bool = True
+                  ) -> Effects:
     """Base model effects extended by fitted changes (as :func:`delta_effects` reports them), by
     each component's ``merge``: friction levels, rotor inertia, offsets and delay add up, payloads
     combine as rigid bodies, tilts as rotations, drive gains replace the base ones.
     ``check=False``: fitted changes outside an effect's domain (a negative payload mass) are kept
-    for the plausibility check instead of raising."""
-    out: dict[str, dict[str, Any]] = {k: dict(v) for k, v in fx.validate_effects(base).items()}
-    for name, params in fx.validate_effects(delta, check=check).items():
-        merged = component(name).merge(out[name], params) if name in out else dict(params)
+    for the plausibility check instead of raising. The result is the one new :class:`Effects` of a
+    fit (the fitted values validated once, here)."""
+    base = as_effects(base)
+    out: dict[str, Any] = {k: dict(v) for k, v in base.items()}
+    for name, params in Effects.from_dict(delta, base.catalogue, check=check).items():
+        merged = base.component(name).merge(out[name], params) if name in out else dict(params)
         if merged is None:
             out.pop(name, None)
         else:
             out[name] = merged
-    return out
+    # the changes were checked above (unless check=False); merged in-domain values stay in it
+    return Effects.from_dict(out, base.catalogue, check=False)
 
 
-def predict_effects(ctx: Context, effects: Mapping[str, Mapping[str, Any]]) -> np.ndarray:
+def predict_effects(ctx: Context, effects: EffectsLike) -> np.ndarray:
     """Currents (N, 6) [A] of the nominal model with ``effects``, by the catalogue's apply_effects."""
     data, out = ctx.data, np.empty_like(ctx.data.current)
-    use_wrench = "external_wrench" in effects
+    effects = as_effects(effects, ctx.catalogue)
+    use_wrench = any(effects.component(name).wrench_term for name in effects)
     for idx in data.segments():
         out[idx] = fx.apply_effects(ctx.robot, data.q[idx], data.qd[idx], data.qdd[idx], effects,
                                     wrench=data.wrench[idx] if use_wrench else None,
@@ -439,15 +448,16 @@ def predict_fit(ctx: Context, fit: Fit, *, drop: tuple[str, ...] = (), joint: in
     for name in drop:
         if name not in joints:
             continue
-        if joint is not None and per_joint(name):
-            if name == "drive_gain_error":
+        fit_kind = ctx.component(name).fit
+        if joint is not None and ctx.per_joint(name):
+            if fit_kind == "gain":
                 kappa[joint] = 1.0
             else:
                 theta[name][joint] = 0.0
             continue
-        if name == "drive_gain_error":
+        if fit_kind == "gain":
             kappa[:] = 1.0
-        if name == "time_delay":
+        if fit_kind == "delay":
             delay = 0.0
         joints.pop(name)
         theta.pop(name, None)

@@ -1,48 +1,41 @@
 """Look-alike effects: which candidates resemble each other, which one is the simpler, and the notes
-that say when the data cannot tell two of them apart."""
+that say when the data cannot tell two of them apart (each component declares its own: its
+``lookalikes``, ``simpler``, ``plainer``, ``tell_apart`` and ``pair``)."""
 
 from __future__ import annotations
 
 from delan_ros.diagnose.results import Finding
-from delan_ros.sim.catalogue import COMPONENTS, component
+from delan_ros.sim.catalogue import Catalogue
 
-#: Coulomb + viscous friction, tried together (the usual joint friction; each alone fits it poorly).
-PAIR = "viscous_friction+coulomb_friction"
-
-
-def lookalikes(name: str) -> tuple[str, ...]:
-    """Look-alikes of a candidate (an effect or the pair): effects whose signature in the currents
-    resembles its own (each component's ``lookalikes``).
-
-    Raises:
-        ValueError: ``name`` is not a registered effect (no silent "no alternatives").
-    """
-    if name == PAIR:
-        return ("stribeck", "viscous_friction", "coulomb_friction", "asymmetric_coulomb")
-    return tuple(alt for alt in component(name).lookalikes if alt in COMPONENTS)
-
-
-def _simpler(name: str) -> str | None:
-    return component(name).simpler if name in COMPONENTS else None
-
-
-#: What recording tells two look-alikes apart (default: :data:`TELL_APART`).
-HINTS: dict[frozenset[str], str] = {
-    frozenset({"current_offset", "asymmetric_coulomb"}): "record a standstill",
-    frozenset({"current_offset", "coulomb_friction"}): "record a standstill",
-    frozenset({"current_offset", "stribeck"}): "record a standstill",
-    frozenset({"coulomb_friction", "stribeck"}): "record slow motion (below 0.1 rad/s)",
-    frozenset({"asymmetric_coulomb", "coulomb_friction"}): "record motion with and against gravity",
-    frozenset({"payload", "gravity_tilt"}): "record several wrist orientations",
-    frozenset({"payload", "drive_gain_error"}): "record the same motion without the payload",
-    frozenset({"rotor_inertia", "time_delay"}): "record faster accelerations",
-}
 TELL_APART = "record a richer excitation (faster and slower motion, standstills, other poses)"
 #: Look-alikes whose held-out block losses differ by less than this paired t are indistinguishable.
 Z_SAME = 2.0
 
 
-def lookalike_notes(findings: list[Finding]) -> list[str]:
+def lookalikes(catalogue: Catalogue, name: str) -> tuple[str, ...]:
+    """Look-alikes of a candidate (an effect or a declared pair ``a+b``) in ``catalogue``.
+
+    Raises:
+        ValueError: ``name`` is not a registered effect (no silent "no alternatives").
+    """
+    return catalogue.lookalikes(name)
+
+
+def pair_members(catalogue: Catalogue) -> set[str]:
+    """The effects that are part of a declared pair candidate."""
+    return {part for pair in catalogue.pairs() for part in pair.split("+")}
+
+
+def pairs_with(catalogue: Catalogue, name: str) -> list[str]:
+    """The declared pair candidates ``name`` is a member of."""
+    return [pair for pair in catalogue.pairs() if name in pair.split("+")]
+
+
+def _simpler(catalogue: Catalogue, name: str) -> str | None:
+    return catalogue.component(name).simpler if name in catalogue else None
+
+
+def lookalike_notes(catalogue: Catalogue, findings: list[Finding]) -> list[str]:
     """One note per finding whose valid look-alike explains the data as well (|z| < Z_SAME)."""
     notes, found, seen = [], {f.effect for f in findings}, set()
     for f in findings:
@@ -54,21 +47,20 @@ def lookalike_notes(findings: list[Finding]) -> list[str]:
             name = alt["effect"]
             if not alt.get("valid") or abs(alt["z"]) >= Z_SAME or name in found or "+" in name:
                 continue
-            hint = HINTS.get(frozenset({f.effect, name}), TELL_APART)
+            hint = catalogue.hint(f.effect, name) or TELL_APART
             notes.append(f"{label} or {name}: indistinguishable on this motion (held-out "
                          f"z = {alt['z']:.1f}); {label} reported as the simpler or better one; "
                          f"{hint}")
     return notes
 
 
-def plainer(simple: str, rich: str) -> bool:
+def plainer(catalogue: Catalogue, simple: str, rich: str) -> bool:
     """Whether look-alike ``simple`` has fewer parameters than ``rich`` and is preferred to it."""
-    return "+" not in rich and simple in component(rich).plainer
+    return "+" not in rich and simple in catalogue.component(rich).plainer
 
 
-def nested_in(simple: str, rich: str) -> bool:
+def nested_in(catalogue: Catalogue, simple: str, rich: str) -> bool:
     """Whether candidate ``simple`` is a special case of candidate ``rich``."""
     parts = rich.split("+")
-    return (_simpler(rich) == simple or (len(parts) > 1 and simple in parts)
-            or any(_simpler(p) == simple for p in parts))
-
+    return (_simpler(catalogue, rich) == simple or (len(parts) > 1 and simple in parts)
+            or any(_simpler(catalogue, p) == simple for p in parts))

@@ -4,8 +4,6 @@ order of importance with held-out NMSE before / after each."""
 from __future__ import annotations
 
 import logging
-from typing import Any, Mapping
-
 import numpy as np
 
 from delan_ros.diagnose.data import DiagnoseData, Split, block_split, noise_floor
@@ -13,12 +11,15 @@ from delan_ros.diagnose.fit import (Fit, delta_effects, fit_model, merge_effects
                                     predict_fit)
 from delan_ros.diagnose.joint_order import find_swap
 from delan_ros.diagnose.lookalikes import lookalike_notes
+from delan_ros.diagnose.moves import select
 from delan_ros.diagnose.plausibility import DataProblem, implausible, likely_causes
 from delan_ros.diagnose.results import Accepted, Diagnosis, Finding
 from delan_ros.diagnose.selection import DiagnoseConfig, Selector
-from delan_ros.diagnose.terms import Context, per_joint
+from delan_ros.diagnose.terms import Context
 from delan_ros.metrics import nmse
 from delan_ros.robot.model import RobotModel
+from delan_ros.sim.catalogue import Catalogue
+from delan_ros.sim.effects import Effects, EffectsLike
 
 LOG = logging.getLogger(__name__)
 
@@ -28,8 +29,8 @@ WRONG_DATA = ("joint order", "units:", "sign", "robot type")
 
 
 def diagnose(robot: RobotModel, data: DiagnoseData, *,
-             base: Mapping[str, Mapping[str, Any]] | None = None,
-             config: DiagnoseConfig = DiagnoseConfig()) -> Diagnosis:
+             base: EffectsLike | None = None, config: DiagnoseConfig = DiagnoseConfig(),
+             catalogue: Catalogue | None = None) -> Diagnosis:
     """Find what the base model (nominal + ``base`` effects) gets wrong in ``data``.
 
     Args:
@@ -37,10 +38,11 @@ def diagnose(robot: RobotModel, data: DiagnoseData, *,
         data: measured samples (several trajectories allowed).
         base: effects already in the model (an ``--extends`` overlay); None = nominal.
         config: selection thresholds.
+        catalogue: the effects looked for (default: that of ``base``, else the built-in one).
     Returns:
         :class:`Diagnosis`: findings in order of importance with held-out NMSE before / after each.
     """
-    ctx = Context(robot, data, base)
+    ctx = Context(robot, data, base, catalogue)
     split = block_split(data, config.block_len)
     pred_sim = predict_effects(ctx, ctx.base)
     exclude: dict[str, np.ndarray] = {}
@@ -49,7 +51,7 @@ def diagnose(robot: RobotModel, data: DiagnoseData, *,
     causes: list[str] = []
     for _ in range(4):  # an implausible best fit is excluded where it is implausible, and rerun
         selector = Selector(ctx, split, config, exclude)
-        findings, effects, pred_ext = _findings(ctx, split, selector, selector.run(), pred_sim)
+        findings, effects, pred_ext = _findings(ctx, split, selector, select(selector), pred_sim)
         bad = _implausible(findings, effects, robot)
         if not bad:
             break
@@ -83,7 +85,7 @@ def diagnose(robot: RobotModel, data: DiagnoseData, *,
         problems.insert(0, DataProblem("joint_order", list(swap.joints), {"swapped": swap.what},
                                        [f"the {swap.what} of joints {swap.joints[0]} and "
                                         f"{swap.joints[1]} fit {swap.ratio:.0f}x better swapped"]))
-    notes = lookalike_notes(findings) + selector.weak_notes() + notes
+    notes = lookalike_notes(ctx.catalogue, findings) + selector.weak_notes() + notes
     if problems:
         for problem in problems:
             problem.likely_causes = causes
@@ -91,27 +93,28 @@ def diagnose(robot: RobotModel, data: DiagnoseData, *,
             finding.confidence = min(finding.confidence, 0.5)
         notes.append("the data look wrong (see data_problems): the remaining findings are "
                      "uncertain until the cause is fixed")
-    return Diagnosis(robot=robot.name, data=data, split=split, base=dict(ctx.base),
+    return Diagnosis(robot=robot.name, data=data, split=split, base=ctx.base,
                      findings=findings, effects=effects, pred_simulation=pred_sim,
                      pred_extended=pred_ext, noise_var=noise_floor(data),
                      pred_nominal=predict_effects(ctx, {}) if ctx.base else None,
                      data_problems=[p.as_dict() for p in problems], notes=notes)
 
 
-def _implausible(findings: list[Finding], effects: Mapping[str, Mapping[str, Any]],
+def _implausible(findings: list[Finding], effects: Effects,
                  robot: RobotModel) -> list[tuple[DataProblem, np.ndarray]]:
     """Findings whose (base + fitted) parameters are physically implausible, each with the joints
     (6,) to exclude: those implausible on their own (per-joint effects), else every joint."""
     out = []
     for finding in findings:
         name = finding.effect
-        joints = finding.joints if per_joint(name) else list(range(6))
-        reasons = implausible(name, effects[name], joints, robot)
+        shared = not effects.component(name).per_joint
+        joints = list(range(6)) if shared else finding.joints
+        reasons = implausible(effects, name, joints, robot)
         if not reasons:
             continue
         mask = np.zeros(6, dtype=bool)
-        if per_joint(name):
-            mask[[j for j in joints if implausible(name, effects[name], [j], robot)]] = True
+        if not shared:
+            mask[[j for j in joints if implausible(effects, name, [j], robot)]] = True
         if not mask.any():
             mask[:] = True
         out.append((DataProblem(name, finding.joints, finding.parameters, reasons), mask))
@@ -134,7 +137,7 @@ def _by_importance(ctx: Context, split: Split, selector: Selector, order: list[A
 
 
 def _findings(ctx: Context, split: Split, selector: Selector, order: list[Accepted],
-              pred_sim: np.ndarray) -> tuple[list[Finding], dict[str, dict[str, Any]], np.ndarray]:
+              pred_sim: np.ndarray) -> tuple[list[Finding], Effects, np.ndarray]:
     """Findings of the accepted effects (held-out NMSE before / after each, parameters of the
     final fit), the extended model's effects and its currents."""
     test = split.test
@@ -142,7 +145,7 @@ def _findings(ctx: Context, split: Split, selector: Selector, order: list[Accept
     findings: list[Finding] = []
     prefix: dict[str, np.ndarray] = {}
     prev_pred = pred_sim
-    effects: dict[str, dict[str, Any]] = dict(ctx.base)
+    effects = ctx.base
     full = fit_model(ctx, {entry.effect: entry.joints for entry in order}, split,
                      search={entry.effect for entry in order}) if order else None
     order = _by_importance(ctx, split, selector, order, full)
@@ -152,9 +155,9 @@ def _findings(ctx: Context, split: Split, selector: Selector, order: list[Accept
         fit = fit_model(ctx, prefix, split, init=full)
         deltas = delta_effects(ctx, fit)
         effects = merge_effects(ctx.base, deltas, check=False)
-        try:
+        if effects.in_domain():
             pred = predict_effects(ctx, effects)
-        except ValueError:  # a change outside an effect's domain (a negative payload mass):
+        else:  # a change outside an effect's domain (a negative payload mass):
             pred = fit.pred  # the fit's own currents; plausibility reports the value
         before, after = nmse(meas, prev_pred[test]), nmse(meas, pred[test])
         findings.append(Finding(
@@ -177,7 +180,7 @@ def _reported_joints(name: str, mask: np.ndarray, selector: Selector, full: Fit 
                      ) -> list[int]:
     """Per-joint effects: their joints; shared effects: the joints where the effect's own term in
     the final model is significant held out (switched off without refit)."""
-    if per_joint(name) or full is None:
+    if selector.ctx.per_joint(name) or full is None:
         return np.flatnonzero(mask).tolist()
     sc = selector.scorer
     off = sc.sse(predict_fit(selector.ctx, full, drop=(name,)))

@@ -9,7 +9,7 @@ found by cheap checks on the data itself (joint order, units, robot type, holdin
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -17,7 +17,7 @@ from delan_ros.diagnose.data import DiagnoseData
 from delan_ros.robot.model import RobotModel
 from delan_ros.robot.params import KNOWN_ROBOTS
 from delan_ros.robot.plausibility import plausibility_warning
-from delan_ros.sim.catalogue import component
+from delan_ros.sim.effects import Effects
 
 STANDSTILL = 0.01  # [rad/s] below this a joint counts as standing still
 
@@ -37,11 +37,10 @@ class DataProblem:
                 "problems": list(self.problems), "likely_causes": list(self.likely_causes)}
 
 
-def implausible(name: str, total: Mapping[str, Any], joints: list[int], robot: RobotModel
-                ) -> list[str]:
-    """The reasons why effect ``name`` with the (base + fitted) parameters ``total`` is physically
-    implausible on ``joints``; [] when plausible."""
-    return component(name).plausible(dict(total), list(joints), robot)
+def implausible(total: Effects, name: str, joints: list[int], robot: RobotModel) -> list[str]:
+    """The reasons why effect ``name`` with its (base + fitted) parameters in ``total`` is
+    physically implausible on ``joints``; [] when plausible."""
+    return total.component(name).plausible(dict(total[name]), list(joints), robot)
 
 
 def _fit_scale(meas: np.ndarray, pred: np.ndarray) -> np.ndarray:

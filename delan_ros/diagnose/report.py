@@ -12,7 +12,6 @@ from delan_ros.data.outputs import write_text_atomic
 from delan_ros.diagnose.residuals import residual_summary
 from delan_ros.diagnose.results import Diagnosis
 from delan_ros.metrics import nmse
-from delan_ros.sim import effects as fx
 
 
 def _num(x: Any, digits: int = 6) -> Any:
@@ -96,8 +95,8 @@ def report_dict(dg: Diagnosis, *, tau_rb: np.ndarray | None = None,
                     "method": "contiguous blocks of each trajectory, every 3rd block held out"},
         "noise_floor_nmse": _num(dg.noise_var / var),
         "sources": list(d.sources),
-        "base_effects": _num(fx.effects_to_jsonable(dg.base)) if dg.base else {},
-        "extended_effects": _num(fx.effects_to_jsonable(dg.effects)),
+        "base_effects": _num(dg.base.to_dict()) if dg.base else {},
+        "extended_effects": _num(dg.effects.to_dict()),
     }
     if tau_rb is not None:
         out["residuals"] = {

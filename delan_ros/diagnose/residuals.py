@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from delan_ros.diagnose.data import DiagnoseData
-from delan_ros.sim.effects import smooth_sign
+from delan_ros.sim.catalogue.base import smooth_sign
 
 N_BINS = 12
 

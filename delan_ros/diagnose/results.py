@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 
 from delan_ros.diagnose.data import DiagnoseData, Split
+from delan_ros.sim.effects import Effects
 
 
 @dataclass(frozen=True)
@@ -43,9 +44,9 @@ class Diagnosis:
     robot: str
     data: DiagnoseData
     split: Split
-    base: dict[str, dict[str, Any]]
+    base: Effects  # the base model's effects (an --extends overlay; none: nominal)
     findings: list[Finding]
-    effects: dict[str, dict[str, Any]]  # base + every finding (catalogue form)
+    effects: Effects  # base + every finding
     pred_simulation: np.ndarray  # (N, 6) base model currents
     pred_extended: np.ndarray  # (N, 6) extended model currents
     noise_var: np.ndarray  # (6,) [A^2]

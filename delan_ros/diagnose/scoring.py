@@ -43,8 +43,14 @@ class Scorer:
         self.w2 = ctx.weight ** 2
         self.floor = self.rows.size * noise_floor(ctx.data)  # (6,) noise SSE on the held-out part
 
-    def sse(self, pred: np.ndarray) -> np.ndarray:
-        """(K, 6) held-out squared error per block and joint."""
+    def sse(self, pred: np.ndarray | None) -> np.ndarray:
+        """(K, 6) held-out squared error per block and joint of predictions (N, 6).
+
+        Raises:
+            ValueError: no predictions (a fit made without them).
+        """
+        if pred is None:
+            raise ValueError("held-out error of a fit without predictions")
         err2 = (pred[self.rows] - self.meas) ** 2
         out = np.empty((self.ids.size, 6))
         for j in range(6):

@@ -5,25 +5,25 @@ keeps, per joint, only joints whose held-out gain is significant (paired t-test 
 and a minimum relative gain), and accepts the candidate with the largest held-out gain. Nested
 look-alikes (Coulomb inside Stribeck and asymmetric Coulomb) go to the simpler one unless the richer
 one is significantly better. A backward pass drops accepted effects that later ones made redundant.
+The search itself (:func:`delan_ros.diagnose.moves.select`) and its moves live in
+:mod:`delan_ros.diagnose.moves`; this class evaluates candidates and holds the held-out tests and
+the fits they share.
 """
 
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
 
 from delan_ros.diagnose.confidence import lookalike_confidence
 from delan_ros.diagnose.data import Split, noise_floor
-from delan_ros.diagnose.fit import Fit, delta_effects, fit_model, merge_effects, predict_fit
-from delan_ros.diagnose.lookalikes import PAIR, lookalikes, nested_in, plainer
-from delan_ros.diagnose.plausibility import implausible
+from delan_ros.diagnose.fit import Fit, fit_model, predict_fit
 from delan_ros.diagnose.results import Accepted
 from delan_ros.diagnose.scoring import Candidate, Scorer, excess, gain_stat
-from delan_ros.diagnose.terms import Context, per_joint
-from delan_ros.sim.catalogue import COMPONENTS, component
+from delan_ros.diagnose.terms import Context
 
 LOG = logging.getLogger(__name__)
 
@@ -71,26 +71,40 @@ class Selector:
         self._base: np.ndarray | None = None  # currents of the base model (see _base_pred)
 
     def candidates(self, accepted: Mapping[str, np.ndarray]) -> list[str]:
-        """Effects still to try (external_wrench only with a recorded wrench)."""
+        """Effects still to try (a wrench term only with a recorded wrench), and the declared
+        pairs whose members are all still to try."""
         out = []
         names = self.config.candidates
         if names is None:
-            names = tuple(n for n, comp in COMPONENTS.items() if comp.fit != "none")
+            names = tuple(comp.name for comp in self.ctx.catalogue if comp.fit != "none")
         for name in names:
             if name in accepted or self.excluded(name).all():
                 continue
-            if name == "external_wrench" and (not self.has_wrench or name in self.ctx.base):
+            if not self.available(name):
                 continue
             out.append(name)
-        if all(name in out for name in PAIR.split("+")):
-            out.append(PAIR)
+        for pair in self.ctx.catalogue.pairs():
+            if all(name in out for name in pair.split("+")):
+                out.append(pair)
         return out
+
+    def lacks_wrench(self, name: str) -> bool:
+        """Whether candidate ``name`` (an effect or ``a+b``) has a wrench term but the data no
+        recorded wrench."""
+        return not self.has_wrench and any(self.ctx.component(p).wrench_term
+                                           for p in name.split("+"))
+
+    def available(self, name: str) -> bool:
+        """Whether candidate ``name`` can be tried: no wrench term without a recorded wrench or
+        already in the base model."""
+        return not self.lacks_wrench(name) and not any(
+            self.ctx.component(p).wrench_term and p in self.ctx.base for p in name.split("+"))
 
     def significant_joints(self, before: np.ndarray, after: np.ndarray) -> np.ndarray:
         """Joints whose held-out loss ``after`` is significantly below ``before`` (K, 6 block SSE)."""
-        return self._joint_tests(before, after)[0]
+        return self.joint_tests(before, after)[0]
 
-    def _joint_tests(self, before: np.ndarray, after: np.ndarray, size: float | None = None
+    def joint_tests(self, before: np.ndarray, after: np.ndarray, size: float | None = None
                      ) -> tuple[np.ndarray, np.ndarray]:
         """(significant (6,), evidence t (6,)) per joint (``size``: the smallest term in noise std
         RMS, default ``min_size``)."""
@@ -109,7 +123,7 @@ class Selector:
                        and tvals[j] > c.t_crit)
         return mask, tvals
 
-    def _own_joints(self, fit: Fit, names: list[str], sse: np.ndarray
+    def own_joints(self, fit: Fit, names: list[str], sse: np.ndarray
                     ) -> tuple[np.ndarray, np.ndarray]:
         """Joints where the candidate's own terms (switched off without refit) matter held out,
         with the per-joint evidence t.
@@ -118,16 +132,16 @@ class Selector:
         refit of the accepted effects gains on other joints.
         """
         sc = self.scorer
-        if per_joint(names[0]):
+        if self.ctx.per_joint(names[0]):
             sig, more, tvals = np.zeros(6, dtype=bool), np.zeros(6, dtype=bool), np.zeros(6)
             for j in range(6):
                 off = sc.sse(predict_fit(self.ctx, fit, drop=tuple(names), joint=j))
-                mask, t = self._joint_tests(off, sse)
+                mask, t = self.joint_tests(off, sse)
                 sig[j], tvals[j] = mask[j], t[j]
-                more[j] = self._joint_tests(off, sse, self.config.min_size_more)[0][j]
-            spread = sig.any() and all(component(n).every_joint for n in names)
+                more[j] = self.joint_tests(off, sse, self.config.min_size_more)[0][j]
+            spread = sig.any() and all(self.ctx.component(n).every_joint for n in names)
             return (more if spread else sig), tvals
-        return self._joint_tests(sc.sse(predict_fit(self.ctx, fit, drop=tuple(names))), sse)
+        return self.joint_tests(sc.sse(predict_fit(self.ctx, fit, drop=tuple(names))), sse)
 
     def evaluate(self, name: str, accepted: dict[str, np.ndarray], state: Fit | None,
                  base_sse: np.ndarray, start: np.ndarray | None = None,
@@ -146,14 +160,14 @@ class Selector:
         fit = fit_model(self.ctx, joints, self.split, init=state, search=set(names))
         sse = sc.sse(fit.pred)
         parts: dict[str, np.ndarray] = {}
-        if per_joint(names[0]):
+        if self.ctx.per_joint(names[0]):
             # each part keeps the joints where its own term is significant; refit on those until
             # every kept joint is still significant (masks only shrink)
             for _ in range(3):
                 tvals = np.zeros(6)
                 for n in names:
-                    sig_n, t_n = self._own_joints(fit, [n], sse)
-                    sig_n &= component(n).shape_ok(fit.theta.get(n))  # a Stribeck hump: s > c
+                    sig_n, t_n = self.own_joints(fit, [n], sse)
+                    sig_n &= self.ctx.component(n).shape_ok(fit.theta.get(n))  # a Stribeck hump: s > c
                     parts[n] = joints[n] & sig_n
                     tvals = np.maximum(tvals, np.where(parts[n], t_n, 0.0))
                 if not any(parts[n].any() for n in names):
@@ -168,30 +182,30 @@ class Selector:
             if not all(parts[n].any() for n in names):  # a pair needs both members
                 return Candidate(name, fit, mask, sc.loss(sse), sse, valid=False)
         else:
-            mask, tvals = self._own_joints(fit, names, sse)
-        valid_form = mask.any() and all(self._beats_counterpart(n, joints, fit, sse, mask)
+            mask, tvals = self.own_joints(fit, names, sse)
+        valid_form = mask.any() and all(self.beats_counterpart(n, joints, fit, sse, mask)
                                         for n in names)
         before, after = sc.loss(base_sse), sc.loss(sse)
         total = float(np.sum(before))
         gain = (total - float(np.sum(after))) / excess(total, float(sc.floor @ sc.w2))
         # evidence: the total held-out loss, or the strongest joint the effect acts on
         t = max(gain_stat(before, after), float(np.max(tvals[mask])) if mask.any() else 0.0)
-        valid = bool(mask.any() and max(gain, self._local_gain(base_sse, sse, mask)) > c.min_rel_gain
+        valid = bool(mask.any() and max(gain, self.local_gain(base_sse, sse, mask)) > c.min_rel_gain
                      and t > c.t_crit and valid_form)
-        if name == "payload" and valid:
-            mass = delta_effects(self.ctx, fit).get("payload", {}).get("mass", 0.0)
-            base_mass = self.ctx.base.get("payload", {}).get("mass", 0.0)
-            valid = mass + base_mass >= 0.0
+        if valid and name in self.ctx.catalogue:  # a change its component can accept at all
+            comp = self.ctx.component(name)  # (a payload's total mass >= 0)
+            valid = comp.valid_change(self.ctx.base.get(name),
+                                      comp.report(self.ctx, fit, fit.joints[name]))
         return Candidate(name, fit, mask, after, sse, valid=valid, gain=gain, t_stat=t,
                          parts=parts)
 
-    def _beats_counterpart(self, name: str, joints: Mapping[str, np.ndarray], fit: Fit,
+    def beats_counterpart(self, name: str, joints: Mapping[str, np.ndarray], fit: Fit,
                            sse: np.ndarray, mask: np.ndarray) -> bool:
         """Whether the fit beats its component's counterpart (the same form without the physics,
         e.g. a delay's mirror image, refitted with its nonlinear parameter held) by the acceptance
         standard held out on the joints of ``mask`` (where the candidate acts); True when the
         component has none."""
-        other = component(name).counterpart(fit)
+        other = self.ctx.component(name).counterpart(fit)
         if other is None:
             return True
         rival = fit_model(self.ctx, {k: joints[k] for k in fit.joints}, self.split, init=other)
@@ -207,10 +221,10 @@ class Selector:
         mask = np.ones(6, dtype=bool)
         noise = np.sqrt(noise_floor(self.ctx.data))
         for name in names:
-            mask &= component(name).identifiable(self.ctx, noise)
+            mask &= self.ctx.component(name).identifiable(self.ctx, noise)
         return mask
 
-    def _local_gain(self, before: np.ndarray, after: np.ndarray, mask: np.ndarray) -> float:
+    def local_gain(self, before: np.ndarray, after: np.ndarray, mask: np.ndarray) -> float:
         """Relative held-out gain on the joints of ``mask`` (K, 6 block SSE): what a per-joint
         effect removes of the loss above the noise there (not diluted by the other joints)."""
         sc = self.scorer
@@ -218,59 +232,13 @@ class Selector:
         total = float(np.sum(before @ w2))
         return (total - float(np.sum(after @ w2))) / excess(total, float(sc.floor @ w2))
 
-    def run(self) -> list[Accepted]:
-        """Accepted effects in the order found."""
-        excluded = {name for name in self.exclude if self.excluded(name).all()}
-        banned = set(excluded)  # grows with each swap
-        order = self._search(self._forward([], banned), banned)
-        weak = [entry for entry in order if entry.confidence < self.config.min_confidence]
-        if not weak:
-            return order
-        # more likely a look-alike or noise than the effect: banned, and searched again (what the
-        # first search swapped out may come back); kept, with its low confidence, when the model
-        # without it is significantly worse held out
-        strong = [entry for entry in order if entry.confidence >= self.config.min_confidence]
-        banned = excluded | {entry.effect for entry in weak}
-        again = self._search(self._forward(strong, banned), banned, changed=True)
-        weak += [entry for entry in again if entry.confidence < self.config.min_confidence]
-        again = [entry for entry in again if entry.confidence >= self.config.min_confidence]
-        if self.better_sse(self._held_out_sse(again), self._held_out_sse(order))[0]:
-            return order
-        self.weak = weak
-        return again
-
-    def _held_out_sse(self, order: list[Accepted]) -> np.ndarray:
-        """(K, 6) held-out block SSE of the model of ``order`` (all refitted)."""
-        full = self._state(order)[1]
-        return self.scorer.sse(full.pred if full is not None else self._base_pred())
-
-    def _search(self, order: list[Accepted], banned: set[str], changed: bool = False
-                ) -> list[Accepted]:
-        """Swaps and forward steps, then the joint masks and the backward pass, until nothing
-        changes; the confidences re-evaluated against the final model if anything did."""
-        for _ in range(3):
-            for _ in range(3):
-                if not self._swap(order, banned):
-                    break
-                changed = True
-                order = self._forward(order, banned)
-            order, grown = self._regrow(order)
-            if not grown:
-                order, grown = self._regrow_together(order)
-            order, dropped = self._backward(order)
-            order, pruned = self._prune(order)
-            changed |= grown or dropped or pruned
-            if not (grown or dropped or pruned) or not order:
-                break
-        return self._refresh(order) if changed and order else order
-
     def weak_notes(self) -> list[str]:
         """One line per effect left out for its low confidence."""
         return [f"{entry.effect} on joints {np.flatnonzero(entry.joints).tolist()} not reported: "
                 f"confidence {entry.confidence:.2f} < {self.config.min_confidence} (a look-alike "
                 "explains it as well or better, or it is at the noise)" for entry in self.weak]
 
-    def _state(self, order: list[Accepted]) -> tuple[dict[str, np.ndarray], Fit | None]:
+    def state(self, order: list[Accepted]) -> tuple[dict[str, np.ndarray], Fit | None]:
         accepted = {entry.effect: entry.joints for entry in order}
         if not accepted:
             return accepted, None
@@ -280,123 +248,25 @@ class Selector:
             self._fits[key] = fit_model(self.ctx, accepted, self.split, search=set(accepted))
         return accepted, self._fits[key]
 
-    def _pick(self, cands: Mapping[str, Candidate]) -> Candidate | None:
-        """The valid candidate of largest held-out gain, or the simplest not significantly worse."""
-        valid = [cand for cand in cands.values() if cand.valid]
-        if not valid:
-            return None
-        top = best = max(valid, key=lambda cand: cand.gain)
-        while True:  # parsimony: a special case or a plainer look-alike that is not significantly
-            # worse than the best one wins (the data do not separate them)
-            simpler = [cand for cand in valid
-                       if (nested_in(cand.name, best.name) or plainer(cand.name, best.name))
-                       and not self.better_candidate(cand, top)[0]]
-            if not simpler:
-                return best
-            best = max(simpler, key=lambda cand: cand.gain)
-
-    def _forward(self, order: list[Accepted], banned: set[str]) -> list[Accepted]:
-        """Greedy forward steps from ``order`` until no candidate is significant."""
-        order = list(order)
-        accepted, state = self._state(order)
-        base_sse = self.scorer.sse(state.pred if state is not None else self._base_pred())
-        while len(order) < self.config.max_findings:
-            cands = {name: self.evaluate(name, accepted, state, base_sse)
-                     for name in self.candidates(accepted) if name not in banned}
-            best = self._pick(cands)
-            if best is None:
-                break
-            confidence, alternatives = self._confidence(best, cands)
-            LOG.info("accepted %s on joints %s (held-out gain %.3f, t %.1f, confidence %.2f)",
-                     best.name, np.flatnonzero(best.joints).tolist(), best.gain, best.t_stat,
-                     confidence)
-            for name in best.name.split("+"):
-                accepted[name] = best.joints_of(name)
-                order.append(Accepted(name, best.joints_of(name), confidence, alternatives,
-                                      best.t_stat))
-            state = fit_model(self.ctx, accepted, self.split, init=best.fit,
-                              search=set(accepted))
-            base_sse = self.scorer.sse(state.pred)
-        return order
-
-    def _swap(self, order: list[Accepted], banned: set[str]) -> bool:
-        """Replace one accepted effect by a look-alike when that is significantly better held out,
-        or by a special case of it (Coulomb for asymmetric Coulomb) that is not significantly worse.
-
-        Greedy selection can take a look-alike first (say asymmetric Coulomb absorbing part of a
-        payload); once the other effects are in, its look-alikes are tried in its place.
-        """
-        if not order:
-            return False
-        sc = self.scorer
-        accepted, full = self._state(order)
-        if full is None:  # order is not empty
-            raise RuntimeError("no fit of the accepted findings")
-        full_sse = sc.sse(full.pred)
-        best: tuple[float, str, Candidate, dict[str, Candidate]] | None = None
-        for name in [entry.effect for entry in order]:
-            rest, rest_fit, rest_sse = self._without(accepted, full, name)
-            alts = list(lookalikes(name))
-            if name in lookalikes(PAIR):
-                alts.append(PAIR)
-            cands = {}
-            for alt in alts:
-                parts = alt.split("+")
-                if alt in banned or any(p in banned or (p in rest and p not in PAIR.split("+"))
-                                        for p in parts):
-                    continue
-                if alt == PAIR and name in parts:
-                    continue
-                if alt == "external_wrench" and (not self.has_wrench or alt in self.ctx.base):
-                    continue
-                cand = self.evaluate(alt, rest, rest_fit, rest_sse)
-                cands[alt] = cand
-                if not cand.valid:
-                    continue
-                # judged on the joints either acts on (a local look-alike is not diluted by the
-                # loss on the other joints)
-                mask = np.asarray(cand.joints, dtype=bool) | np.asarray(accepted[name], dtype=bool)
-                wins, t = self.better_sse(full_sse, cand.block_sse, mask)
-                if wins:
-                    score = t  # significantly better than the current model
-                elif ((nested_in(alt, name) or plainer(alt, name))
-                      and not self.better_sse(cand.block_sse, full_sse, mask)[0]):
-                    score = -1e6  # a special case of the accepted effect, not significantly worse
-                else:
-                    continue
-                if best is None or score > best[0]:
-                    best = (score, name, cand, cands)
-        if best is None:
-            return False
-        t, name, cand, cands = best
-        confidence, alternatives = self._confidence(cand, cands)
-        LOG.info("swapped %s for %s (%s)", name, cand.name,
-                 "simpler, as good held out" if t < 0 else f"held-out better by t {t:.1f}")
-        banned.add(name)
-        parts = cand.name.split("+")
-        order[:] = [entry for entry in order if entry.effect != name and entry.effect not in parts]
-        for part in parts:
-            order.append(Accepted(part, cand.joints_of(part), confidence, alternatives, cand.t_stat))
-        return True
-
-    def _base_pred(self) -> np.ndarray:
+    def base_pred(self) -> np.ndarray:
         """Currents of the base model (no finding), computed once."""
         if self._base is None:
             self._base = fit_model(self.ctx, {}, self.split).pred
         return self._base
 
-    def _without(self, accepted: Mapping[str, np.ndarray], full: Fit | None, name: str
+    def without(self, accepted: Mapping[str, np.ndarray], full: Fit | None, name: str
                  ) -> tuple[dict[str, np.ndarray], Fit | None, np.ndarray]:
         """The findings but ``name``, their fit (from ``full``) and its held-out block SSE."""
         rest = {k: v for k, v in accepted.items() if k != name}
         rest_fit = fit_model(self.ctx, rest, self.split, init=full) if rest else None
         return rest, rest_fit, self.scorer.sse(rest_fit.pred if rest_fit is not None
-                                                else self._base_pred())
+                                                else self.base_pred())
 
-    def _confidence(self, best: Candidate, cands: Mapping[str, Candidate]
+    def confidence(self, best: Candidate, cands: Mapping[str, Candidate]
                     ) -> tuple[float, list[dict[str, Any]]]:
         """Probability-like confidence that ``best`` (not a look-alike) explains the gain."""
-        return lookalike_confidence(best, cands, self.config.t_crit, self.better_candidate)
+        return lookalike_confidence(self.ctx.catalogue, best, cands, self.config.t_crit,
+                                    self.better_candidate)
 
     def better_candidate(self, a: Candidate, b: Candidate) -> tuple[bool, float]:
         """Whether candidate ``b`` beats ``a`` by the acceptance standard on the joints either acts
@@ -430,175 +300,4 @@ class Selector:
         total = float(np.sum(before))
         rel = (total - float(np.sum(after))) / excess(total, float(sc.floor @ sc.w2))
         return bool(t > c.t_crit and rel > c.min_rel_gain), float(min(t, 1e6))
-
-    def _refresh(self, order: list[Accepted]) -> list[Accepted]:
-        """Confidence and alternatives of each finding re-evaluated against the final model."""
-        accepted, full = self._state(order)
-        out = []
-        for entry in order:
-            name, mask = entry.effect, entry.joints
-            rest, rest_fit, rest_sse = self._without(accepted, full, name)
-            names = [name] + list(lookalikes(name)) + [PAIR]
-            cands = {}
-            for alt in dict.fromkeys(names):
-                parts = alt.split("+")
-                if any(p in rest for p in parts) or (alt == "external_wrench"
-                                                     and not self.has_wrench):
-                    continue
-                cands[alt] = self.evaluate(alt, rest, rest_fit, rest_sse,
-                                           start=mask if alt == name else None)
-            confidence, alternatives = self._confidence(cands[name], cands)
-            out.append(Accepted(name, mask, confidence, alternatives,
-                                max(entry.t_stat, cands[name].t_stat)))
-        return out
-
-    def _regrow(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
-        """Per-joint effects take the joints they now need: each is refitted on every joint with
-        the other findings in the model and keeps the joints where its own term is significant
-        (a joint it missed while a later finding's effect still hid it); returns the order and
-        whether any mask changed."""
-        changed = False
-        for k, entry in enumerate(order):
-            if not per_joint(entry.effect):
-                continue
-            accepted, full = self._state(order)
-            rest, rest_fit, rest_sse = self._without(accepted, full, entry.effect)
-            cand = self.evaluate(entry.effect, rest, rest_fit, rest_sse, readmit=True)
-            mask = cand.joints_of(entry.effect)
-            old = np.asarray(entry.joints, dtype=bool)
-            if not cand.valid or not (mask & ~old).any():
-                continue
-            if self.excluded(entry.effect)[mask & ~old].any():
-                # an excluded joint comes back only where its fit with every finding is plausible
-                total = merge_effects(self.ctx.base, delta_effects(self.ctx, cand.fit))
-                if implausible(entry.effect, total[entry.effect],
-                               np.flatnonzero(mask & ~old).tolist(), self.ctx.robot):
-                    mask = mask & ~self.excluded(entry.effect)
-                    if not (mask & ~old).any():
-                        continue
-            LOG.info("%s: joints %s -> %s given the other findings", entry.effect,
-                     np.flatnonzero(old).tolist(), np.flatnonzero(mask).tolist())
-            order[k] = replace(entry, joints=mask | old)  # pruning removes what is not needed
-            changed = True
-        return order, changed
-
-    def _regrow_together(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
-        """Per-joint effects that each hide the other on a joint (an offset at standstill and a
-        Stribeck hump in motion: neither alone is significant there) take the joint together:
-        every accepted per-joint effect missing on the joint is refitted there at once, and those
-        whose own term is then significant keep it when the model is significantly better on that
-        joint; returns the order and whether any mask changed."""
-        per = [k for k, entry in enumerate(order) if per_joint(entry.effect)]
-        if len(per) < 2:
-            return order, False
-        sc = self.scorer
-        accepted, full = self._state(order)
-        if full is None:
-            raise RuntimeError("no fit of the accepted findings")
-        full_sse = sc.sse(full.pred)
-        for j in range(6):
-            names = [order[k].effect for k in per if not order[k].joints[j]
-                     and not self.excluded(order[k].effect)[j]
-                     and self.identifiable([order[k].effect])[j]]
-            if len(names) < 2:
-                continue
-            joints = {k: np.asarray(v, dtype=bool).copy() for k, v in accepted.items()}
-            for name in names:
-                joints[name][j] = True
-            fit = fit_model(self.ctx, joints, self.split, init=full)
-            sse = sc.sse(fit.pred)
-            gained = []
-            for name in names:
-                off = sc.sse(predict_fit(self.ctx, fit, drop=(name,), joint=j))
-                size = self.config.min_size_more if component(name).every_joint else None
-                ok = self._joint_tests(off, sse, size)[0][j]
-                ok &= bool(component(name).shape_ok(fit.theta.get(name))[j])
-                if ok:
-                    gained.append(name)
-            only = np.zeros(6, dtype=bool)
-            only[j] = True
-            if len(gained) < 2 or not self.better_sse(full_sse, sse, only)[0]:
-                continue
-            LOG.info("%s: joint %d taken together given the other findings", "+".join(gained), j)
-            order = [replace(entry, joints=np.asarray(entry.joints, dtype=bool) | only)
-                     if entry.effect in gained else entry for entry in order]
-            return order, True
-        return order, False
-
-    def _prune(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
-        """Per-joint effects keep only the joints they are needed on: a joint goes when the
-        effect's own term there is not significant in the model of all accepted effects (a joint
-        it took before a later effect explained it); returns the order and whether any joint was
-        removed."""
-        changed = False
-        sc = self.scorer
-        for _ in range(6):
-            accepted, full = self._state(order)
-            if full is None:
-                break
-            full_sse = sc.sse(full.pred)
-            drop: tuple[str, int] | None = None
-            why = "its term is not significant"
-            for name, mask in accepted.items():
-                if not per_joint(name):
-                    continue
-                sig = np.zeros(6, dtype=bool)
-                more = np.zeros(6, dtype=bool)
-                for j in np.flatnonzero(mask):
-                    off = sc.sse(predict_fit(self.ctx, full, drop=(name,), joint=int(j)))
-                    sig[j] = self._joint_tests(off, full_sse)[0][j]
-                    more[j] = self._joint_tests(off, full_sse, self.config.min_size_more)[0][j]
-                # further joints of an effect that is there (and on every joint of a real arm)
-                keep = more if sig.any() and component(name).every_joint else sig
-                gone = np.flatnonzero(mask & ~keep)
-                if gone.size and drop is None:
-                    drop = (name, int(gone[0]))
-            if drop is None:
-                break
-            name, j = drop
-            LOG.info("%s: not needed on joint %d given the other findings (%s)", name, j, why)
-            changed = True
-            out = []
-            for entry in order:
-                if entry.effect == name:
-                    mask = np.asarray(entry.joints, dtype=bool).copy()
-                    mask[j] = False
-                    if not mask.any():
-                        continue
-                    entry = replace(entry, joints=mask)
-                out.append(entry)
-            order = out
-        return order, changed
-
-    def _backward(self, order: list[Accepted]) -> tuple[list[Accepted], bool]:
-        """Drop accepted effects whose removal does not significantly hurt the held-out loss;
-        returns the remaining ones and whether any was dropped."""
-        if not order:
-            return order, False
-        c, sc = self.config, self.scorer
-        changed, dropped = True, False
-        while changed and order:
-            changed = False
-            full, full_fit = self._state(order)
-            full_sse = sc.sse(full_fit.pred)
-            full_loss = sc.loss(full_sse)
-            for k in range(len(order) - 1, -1, -1):
-                name = order[k].effect
-                rest = {n: m for n, m in full.items() if n != name}
-                fit = fit_model(self.ctx, rest, self.split, init=full_fit)
-                sse = sc.sse(fit.pred)
-                loss = sc.loss(sse)
-                total = float(np.sum(loss))
-                gain = (total - float(np.sum(full_loss))) / excess(total, float(sc.floor @ sc.w2))
-                # the evidence of the forward step: the total loss or a joint the effect acts on
-                mask = np.asarray(order[k].joints, dtype=bool)
-                joint_sig = self._joint_tests(sse, full_sse)[0] & mask
-                gain = max(gain, self._local_gain(sse, full_sse, mask))  # as the forward step
-                if gain <= c.min_rel_gain or (gain_stat(loss, full_loss) <= c.t_crit
-                                              and not joint_sig.any()):
-                    LOG.info("dropping %s: redundant given the other findings", name)
-                    del order[k]
-                    changed = dropped = True
-                    break
-        return order, dropped
 

@@ -9,16 +9,16 @@ derivative of the tilted-gravity torque about the base x and y axes (see their m
 
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
+from typing import Any, Callable
 
 import numpy as np
 
 from delan_ros.diagnose.data import DiagnoseData
 from delan_ros.robot.model import RobotModel
 from delan_ros.sim import effects as fx
-from delan_ros.sim.catalogue import component
-from delan_ros.sim.catalogue.gravity_tilt import tilt_params  # noqa: F401 (API)
-from delan_ros.sim.catalogue.payload import payload_params, point_mass_inertia  # noqa: F401
+from delan_ros.sim.catalogue import Catalogue, Effect
+from delan_ros.sim.catalogue.time_delay import stamps_seconds
+from delan_ros.sim.effects import Effects, EffectsLike, as_effects
 
 ONES = np.ones(6)
 ZEROS = np.zeros(6)
@@ -31,11 +31,6 @@ def _key(value: Any) -> Any:
     return tuple(np.round(np.atleast_1d(np.asarray(value, dtype=float)), 12).tolist())
 
 
-def per_joint(name: str) -> bool:
-    """Whether the diagnosis selects effect ``name``'s joints one by one (else shared parameters)."""
-    return component(name).per_joint
-
-
 class Shifter:
     """Linear interpolation of signals at t - d on each trajectory's stamps (hold before the start).
 
@@ -44,7 +39,7 @@ class Shifter:
 
     def __init__(self, data: DiagnoseData) -> None:
         self.segments = data.segments()
-        self.times = [fx.stamps_seconds(data.stamps[idx]) for idx in self.segments]
+        self.times = [stamps_seconds(data.stamps[idx]) for idx in self.segments]
         self.n = len(data)
         self._cache: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
@@ -84,28 +79,38 @@ class Context:
     Args:
         robot: nominal robot model (left unchanged).
         data: measured samples.
-        base: effects already in the model (an ``--extends`` overlay), catalogue form; {} = nominal.
+        base: effects already in the model (an ``--extends`` overlay); None = nominal.
+        catalogue: the effects the diagnosis knows (default: that of ``base``, else the built-in one).
     """
 
-    def __init__(self, robot: RobotModel, data: DiagnoseData,
-                 base: Mapping[str, Mapping[str, Any]] | None = None) -> None:
+    def __init__(self, robot: RobotModel, data: DiagnoseData, base: EffectsLike | None = None,
+                 catalogue: Catalogue | None = None) -> None:
         self.robot, self.data = robot, data
-        self.base = fx.validate_effects(base or {})
+        self.base: Effects = as_effects(base, catalogue)
+        self.catalogue: Catalogue = self.base.catalogue
         self.shifter = Shifter(data)
-        stage = {k: fx.acts_on(k) for k in self.base}
-        gains = [component(k).gain(p) for k, p in self.base.items() if stage[k] == "gain"]
+        gains = [comp.gain(p) for comp, p in self.base.in_stage("gain")]
         self.g0 = np.asarray(gains[-1] if gains else robot.drive_gain, dtype=float)
-        self.d0 = float(self.base.get("time_delay", {}).get("delay_s", 0.0))
-        self.o0 = sum((component(k).current(p, 1)[0] for k, p in self.base.items()
-                       if stage[k] == "current"), ZEROS.copy())
-        torque_side = {k: v for k, v in self.base.items() if stage[k] not in ("current", "timing")}
-        if "external_wrench" in torque_side and data.wrench is None:
-            raise ValueError("the base model uses external_wrench but the data has no wrench")
+        self.d0 = float(sum(comp.lag(p) for comp, p in self.base.in_stage("timing")))
+        self.o0 = sum((comp.current(p, 1)[0] for comp, p in self.base.in_stage("current")),
+                      ZEROS.copy())
+        torque_side = self.base.where(lambda c: c.acts_on not in ("current", "timing"))
+        for name in torque_side:
+            if self.component(name).wrench_term and data.wrench is None:
+                raise ValueError(f"the base model uses {name} but the data has no wrench")
         self.i0 = fx.apply_effects(robot, data.q, data.qd, data.qdd, torque_side, wrench=data.wrench)
         self.tau_rb0 = fx.rigid_body_torque(robot, data.q, data.qd, data.qdd, self.base)
         self.weight = 1.0 / np.maximum(np.std(data.current, axis=0), 1e-9)
         self._cache: dict[Any, np.ndarray] = {}
         self._base_model: RobotModel | None = None
+
+    def component(self, name: str) -> Effect:
+        """The component of effect ``name`` in the diagnosis's catalogue."""
+        return self.catalogue.component(name)
+
+    def per_joint(self, name: str) -> bool:
+        """Whether the diagnosis selects effect ``name``'s joints one by one (else shared)."""
+        return self.catalogue.component(name).per_joint
 
     # -- columns (current [A] per unit parameter, undelayed, nominal/base gain) ----------------
     def columns(self, name: str, v_s: Any = None) -> np.ndarray:
@@ -117,7 +122,7 @@ class Context:
         return self._cache[key]
 
     def _build(self, name: str, v_s: Any) -> np.ndarray:
-        comp = component(name)
+        comp = self.component(name)
         if comp.fit not in ("linear", "given"):
             raise ValueError(f"no linear columns for effect '{name}'")
         cols = comp.columns(self, v_s)
@@ -128,8 +133,8 @@ class Context:
     def base_model(self) -> RobotModel:
         """The robot with the base model's model effects (payload, tilt): a new model, cached."""
         if self._base_model is None:
-            self._base_model = fx.modified_model(self.robot, {k: v for k, v in self.base.items()
-                                                              if fx.acts_on(k) == "model"})
+            self._base_model = fx.modified_model(self.robot,
+                                                 self.base.where(lambda c: c.acts_on == "model"))
         return self._base_model
 
     def cached(self, key: tuple, build: Callable[[], np.ndarray], keep: int | None = None

@@ -11,6 +11,8 @@ functions as ``delan simulate --effects`` and ``delan diagnose --extends``:
 - ``drive_gain`` is the gain of ``drive_gain_error`` when the overlay has one, else the nominal gain;
 - ``external_wrench`` needs no parameter (the wrench input always enters as ``-J^T F``) and
   ``time_delay`` is not applied sample by sample (named in ``not_applied``).
+
+Each of these is decided by the components' hooks (stage, ``armature``, ``wrench_term``), not by name.
 """
 
 from __future__ import annotations
@@ -23,10 +25,10 @@ import numpy as np
 from delan_ros.models.nominal import nominal_terms
 from delan_ros.models.prediction import Prediction, as_batch
 from delan_ros.robot.model import RobotModel, load_robot
+from delan_ros.sim.effects import EffectsLike, as_effects, modified_model
 from delan_ros.sim.overlay import read_overlay
 
 OVERLAY_SUFFIXES = (".yaml", ".yml")
-NOT_APPLIED = ("time_delay",)
 
 
 def is_overlay_path(path: str | Path) -> bool:
@@ -39,29 +41,29 @@ class OverlayModel:
 
     kind = "overlay"
 
-    def __init__(self, robot_model: RobotModel, effects: dict, name: str = "overlay") -> None:
-        from delan_ros.sim.effects import ACTS_ON, modified_model, validate_effects
-
+    def __init__(self, robot_model: RobotModel, effects: EffectsLike, name: str = "overlay") -> None:
         self.robot_model = robot_model
         self.meta: dict[str, Any] = {}  # e.g. the residual spread of `delan calibrate`
         self.robot = robot_model.name
         self.name = name
         self.joint_names = tuple(robot_model.joint_names)
-        self.effects = validate_effects(effects)
-        gain = self.effects.get("drive_gain_error", {}).get("gain")
-        self.drive_gain = np.asarray(robot_model.drive_gain if gain is None else gain,
-                                     dtype=np.float64).reshape(6).copy()
+        self.effects = fx = as_effects(effects)
+        gains = fx.in_stage("gain")
+        gain = gains[-1][0].gain(gains[-1][1]) if gains else robot_model.drive_gain
+        self.drive_gain = np.asarray(gain, dtype=np.float64).reshape(6).copy()
         # the rigid body with the overlay's payload / tilt (a new model; robot_model is unchanged)
-        self._rigid_model = modified_model(robot_model, {k: v for k, v in self.effects.items()
-                                                         if ACTS_ON[k] == "model"})
-        self._torque_effects = {k: v for k, v in self.effects.items()
-                                if ACTS_ON[k] in ("model", "torque")
-                                and k not in ("rotor_inertia", "external_wrench")}
-        self._rotor = np.asarray(self.effects.get("rotor_inertia", {}).get("inertia", np.zeros(6)),
-                                 dtype=float).reshape(6)
-        offset = self.effects.get("current_offset", {}).get("offset", np.zeros(6))
+        self._rigid_model = modified_model(robot_model, fx.where(lambda c: c.acts_on == "model"))
+        # reflected inertias go into H, the wrench term is the wrench input: the rest is friction
+        self._torque_effects = fx.where(lambda c: c.acts_on in ("model", "torque")
+                                        and not c.wrench_term and c.armature(fx[c.name]) is None)
+        self._rotor = np.zeros(6)
+        for comp_name, params in fx.items():
+            extra = fx.component(comp_name).armature(params)
+            if extra is not None:
+                self._rotor = self._rotor + np.asarray(extra, dtype=float).reshape(6)
+        offset = sum((comp.current(p, 1)[0] for comp, p in fx.in_stage("current")), np.zeros(6))
         self._offset_torque = self.drive_gain * np.asarray(offset, dtype=float).reshape(6)
-        self.not_applied = tuple(k for k in NOT_APPLIED if k in self.effects)
+        self.not_applied = tuple(comp.name for comp, _ in fx.in_stage("timing"))
 
     def predict(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                 wrench: np.ndarray | None = None) -> Prediction:

@@ -93,8 +93,6 @@ def plan(spec: dict[str, Any], index: int) -> tuple[Trajectory, ForceSignal]:
 def plant_effects(spec: dict[str, Any]) -> dict[str, Any]:
     """Catalogue effects of a simulated spec's plant that act in closed loop (not the sensor ones)."""
     sim = Simulator(_sim_config(spec))
-    from delan_ros.sim.effects import effects_to_jsonable
-
-    effects = effects_to_jsonable(sim.effects)
+    effects = sim.effects.to_dict()
     return {k: v for k, v in effects.items()
             if k not in ("external_wrench", "current_offset", "time_delay")}

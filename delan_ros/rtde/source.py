@@ -117,7 +117,7 @@ class StreamSource:
         """
         from delan_ros.excite.outputs import interpolate, read_joint_trajectory
         from delan_ros.robot import load_robot
-        from delan_ros.sim.effects import validate_effects
+        from delan_ros.sim.effects import Effects
         from delan_ros.sim.motor import NoiseModel, preset
         from delan_ros.sim.simulate import arm_recording
 
@@ -130,7 +130,7 @@ class StreamSource:
         q, qd, qdd = interpolate(t_points, q_points, qd_points, qdd_points, t)
         arm = preset(preset_name, model.params.gear_ratio)
         rec = arm_recording(model, t - t[0], q, qd, qdd,
-                            validate_effects({**arm.effects, **(effects or {})}),
+                            Effects.from_dict({**arm.effects, **(effects or {})}),
                             arm.noise if noise else NoiseModel(), np.random.default_rng(seed),
                             meta={"source": f"simulated {model.name} on {path}"})
         src = cls.from_recording(rec, rate, name=f"trajectory {path}")

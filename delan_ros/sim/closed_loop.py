@@ -23,14 +23,15 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from delan_ros.robot.model import RobotModel
 from delan_ros.sim import effects as fx
-from delan_ros.sim.catalogue import COMPONENTS, TermInputs
+from delan_ros.sim.catalogue import TermInputs
+from delan_ros.sim.effects import Effects, EffectsLike, as_effects
 from delan_ros.sim.forces import ForceSignal
 from delan_ros.sim.trajectories import Fourier, PointToPoint
 
@@ -70,7 +71,7 @@ class ClosedLoopResult:
         return float(self.t[-1] + (self.t[1] - self.t[0])) / max(self.wall_s, 1e-12)
 
 
-def _friction(effects: Mapping[str, fx.EffectParams], x: TermInputs) -> np.ndarray:
+def _friction(effects: Effects, x: TermInputs) -> np.ndarray:
     """Plant friction (6,) [N m]: the catalogue's friction components, same order and torque as
     :func:`~delan_ros.sim.effects.apply_effects`."""
     return fx.torque_terms(effects, x, friction_only=True)
@@ -96,25 +97,25 @@ def _feedforward(model: Any, law: str) -> tuple[Any, np.ndarray | None]:
     return current_pred, gain
 
 
-def _check_stiffness(plant: RobotModel, q0: np.ndarray, effects: Mapping[str, fx.EffectParams],
+def _check_stiffness(plant: RobotModel, q0: np.ndarray, effects: Effects,
                      armature: np.ndarray, dt: float) -> None:
     """Refuse friction so stiff (damping slope / inertia) that explicit RK4 at dt would blow up."""
     slope = np.zeros(6)
     for name, params in effects.items():
-        if COMPONENTS[name].friction:
-            slope += COMPONENTS[name].slope(params)
+        if effects.component(name).friction:
+            slope += effects.component(name).slope(params)
     inertia = np.diag(plant.mass_matrix(q0)) + armature
     worst = float(np.max(slope / inertia * dt))
     if worst > 2.5:
         raise ValueError(f"plant friction too stiff for {1 / dt:g} Hz (damping slope x dt / inertia = "
-                         f"{worst:.1f} > 2.5): add rotor_inertia or raise rate_hz")
+                         f"{worst:.1f} > 2.5): add a reflected (rotor) inertia or raise rate_hz")
 
 
 def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, duration: float, *,
                     model: Any = None, kp: float | np.ndarray = DEFAULT_KP,
                     kv: float | np.ndarray = DEFAULT_KV, rate_hz: float = 1000.0,
                     disturbance: ForceSignal | None = None,
-                    plant_effects: Mapping[str, Mapping[str, Any]] | None = None,
+                    plant_effects: EffectsLike | None = None,
                     pass_wrench: bool = True, hold: bool = False,
                     law: str = "full") -> ClosedLoopResult:
     """Track ``trajectory`` for ``duration`` [s] with computed-torque control; returns the log.
@@ -136,9 +137,11 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
     """
     if rate_hz < 1000:
         raise ValueError(f"closed-loop rate must be >= 1000 Hz, got {rate_hz}")
-    effects = fx.validate_effects(plant_effects or {})
-    if "time_delay" in effects:
-        raise ValueError("time_delay only delays measured currents; it has no closed-loop plant effect")
+    effects = as_effects(plant_effects)
+    for name in effects:
+        refusal = effects.component(name).no_plant
+        if refusal is not None:
+            raise ValueError(refusal)
     dt = 1.0 / rate_hz
     n = int(round(duration * rate_hz))
     if n < 2:
@@ -146,11 +149,14 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
     t = np.arange(n) * dt
     t_half = np.arange(2 * n + 1) * (dt / 2)  # desired motion at every RK4 stage time
     des_q, des_qd, des_qdd = trajectory.evaluate(t_half)
-    armature = effects["rotor_inertia"]["inertia"] if "rotor_inertia" in effects else np.zeros(plant.dof)
+    armature = np.zeros(plant.dof)
+    for name, params in effects.items():  # reflected inertias (rotor inertia)
+        extra = effects.component(name).armature(params)
+        armature = armature if extra is None else armature + extra
     plant_fx = fx.modified_model(plant, effects).with_armature(armature)
     ff_current, ff_gain = _feedforward(plant_fx if model is None else model, law)
-    gain_true = effects["drive_gain_error"]["gain"] if "drive_gain_error" in effects \
-        else plant.drive_gain
+    gains = effects.in_stage("gain")
+    gain_true = gains[-1][0].gain(gains[-1][1]) if gains else plant.drive_gain
     kp_, kv_ = np.broadcast_to(kp, 6).astype(float), np.broadcast_to(kv, 6).astype(float)
     pmodel, pdata, frame = plant_fx.model, plant_fx.data, plant.tool0_id
     world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -167,10 +173,10 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
         current = ff_current(q, qd, u, wrench if (pass_wrench and disturbance is not None) else None)
         return current, current * (ff_gain if ff_gain is not None else gain_true), wrench
 
-    needs_flow = any(COMPONENTS[name].needs_flow and COMPONENTS[name].friction for name in effects)
+    comps = {name: effects.component(name) for name in effects}
+    needs_flow = any(comp.needs_flow and comp.friction for comp in comps.values())
     # stateful friction (memory): its state is held over each step and advanced along the path
-    stateful = {name: COMPONENTS[name] for name in effects
-                if COMPONENTS[name].friction and COMPONENTS[name].stateful}
+    stateful = {name: comp for name, comp in comps.items() if comp.friction and comp.stateful}
     memory = {name: comp.start_state(effects[name]) for name, comp in stateful.items()}
 
     def accel(q: np.ndarray, qd: np.ndarray, h: int,

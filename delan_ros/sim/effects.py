@@ -28,35 +28,25 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
-from typing import Any, Mapping
+from types import MappingProxyType
+from typing import Any, Callable, Iterator, Mapping, Union
 
 import numpy as np
 
 from delan_ros.robot.model import RobotModel
-from delan_ros.sim.catalogue import COMPONENTS, TermInputs, component
-from delan_ros.sim.catalogue.base import EffectParams, ParamSpec, smooth_sign  # noqa: F401 (smooth_sign: API)
+from delan_ros.sim.catalogue import CATALOGUE, Catalogue, Effect, TermInputs
+from delan_ros.sim.catalogue.base import EffectParams, ParamSpec
 from delan_ros.sim.catalogue.drive_gain_error import drive_current
-from delan_ros.sim.catalogue.time_delay import stamps_seconds  # noqa: F401 (API of diagnose)
 
 LOG = logging.getLogger(__name__)
 
-#: The CONTRACT section 6 effects (the built-in components; :data:`COMPONENTS` may hold more).
-EFFECTS: tuple[str, ...] = tuple(COMPONENTS)
-#: Where each built-in effect acts: "model" (changes tau_rb), "torque", "gain", "current", "timing".
-ACTS_ON: dict[str, str] = {name: c.acts_on for name, c in COMPONENTS.items()}
-#: Parameters of each built-in effect.
-SPECS: dict[str, tuple[ParamSpec, ...]] = {name: c.params for name, c in COMPONENTS.items()}
-# payload "inertia" is [Ixx, Iyy, Izz, Ixy, Ixz, Iyz] about the payload's centre of mass, tool0 axes.
-
-
-def acts_on(name: str) -> str:
-    """The stage of a registered effect (see the module doc)."""
-    return component(name).acts_on
+#: The CONTRACT section 6 effects (the default catalogue's).
+EFFECTS: tuple[str, ...] = CATALOGUE.names
 
 
 # -- parameters -----------------------------------------------------------------------------------
 def _param_value(effect: str, spec: ParamSpec, value: Any) -> float | np.ndarray:
-    arr = np.asarray(value, dtype=float).reshape(-1)
+    arr = np.array(value, dtype=float).reshape(-1)
     if spec.kind == "joint" and arr.size == 1:
         arr = np.full(6, arr[0])
     if arr.size != spec.size:
@@ -64,52 +54,192 @@ def _param_value(effect: str, spec: ParamSpec, value: Any) -> float | np.ndarray
                          f"[{spec.unit}], got {arr.size}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"effect '{effect}': parameter '{spec.name}' must be finite, got {value!r}")
-    return float(arr[0]) if spec.kind == "scalar" else arr
+    if spec.kind == "scalar":
+        return float(arr[0])
+    arr.setflags(write=False)
+    return arr
 
 
-def validate_effects(effects: Mapping[str, Mapping[str, Any] | None], *, check: bool = True
-                     ) -> dict[str, EffectParams]:
-    """Check names and parameters; return them normalised (joint: (6,) arrays, scalar: float).
-    ``check=False`` skips the components' domain checks (fitted values, judged by plausibility).
+def _normalised(comp: Effect, params: Mapping[str, Any] | None, check: bool) -> EffectParams:
+    params = dict(params or {})
+    specs = {s.name: s for s in comp.params}
+    unknown = sorted(set(params) - set(specs))
+    if unknown:
+        raise ValueError(f"effect '{comp.name}': unknown parameter(s) {', '.join(unknown)}; "
+                         f"expected {', '.join(specs) or 'none'}")
+    norm: dict[str, Any] = {}
+    for spec in comp.params:
+        if spec.name not in params and spec.default is None:
+            raise ValueError(f"effect '{comp.name}': missing parameter '{spec.name}' [{spec.unit}]")
+        norm[spec.name] = _param_value(comp.name, spec, params.get(spec.name, spec.default))
+    if check:
+        comp.check(norm)
+    return MappingProxyType(norm)
 
-    Raises:
-        ValueError: unknown effect or parameter, missing required parameter, wrong size, bad value.
+
+def _plain(value: Any) -> Any:
+    return value.tolist() if isinstance(value, np.ndarray) else float(value)
+
+
+class Effects(Mapping[str, EffectParams]):
+    """A validated, immutable set of catalogue effects: effect name -> its parameters.
+
+    Built once at an edge (:meth:`from_dict`: the CLI, an overlay file, a preset, a fit) and passed
+    down as it is: nothing downstream validates it again. Parameters are normalised (joint: a
+    read-only (6,) array, scalar: a float), the effects in the order given (the stages apply them
+    in catalogue order); two sets are equal (and hash alike) when they hold the same catalogue,
+    effects and values, in any order.
     """
-    out: dict[str, EffectParams] = {}
-    for name, params in effects.items():
-        comp = component(name)
-        params = dict(params or {})
-        specs = {s.name: s for s in comp.params}
-        unknown = sorted(set(params) - set(specs))
-        if unknown:
-            raise ValueError(f"effect '{name}': unknown parameter(s) {', '.join(unknown)}; "
-                             f"expected {', '.join(specs) or 'none'}")
-        norm: EffectParams = {}
-        for spec in comp.params:
-            if spec.name not in params and spec.default is None:
-                raise ValueError(f"effect '{name}': missing parameter '{spec.name}' [{spec.unit}]")
-            norm[spec.name] = _param_value(name, spec, params.get(spec.name, spec.default))
-        if check:
-            comp.check(norm)
-        out[name] = norm
-    return out
+
+    __slots__ = ("_params", "_catalogue", "_key")
+
+    def __init__(self, params: Mapping[str, EffectParams], catalogue: Catalogue, _token: object
+                 ) -> None:
+        if _token is not _PRIVATE:
+            raise TypeError("build Effects with Effects.from_dict (validated) or Effects.none()")
+        object.__setattr__(self, "_params", MappingProxyType(dict(params)))
+        object.__setattr__(self, "_catalogue", catalogue)
+        object.__setattr__(self, "_key", None)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError("Effects is immutable")
+
+    # -- construction (the edges) --------------------------------------------------------------
+    @classmethod
+    def from_dict(cls, effects: Mapping[str, Mapping[str, Any] | None] | None,
+                  catalogue: Catalogue | None = None, *, check: bool = True) -> Effects:
+        """Check names and parameters and normalise them (joint: (6,), scalar: float).
+        ``check=False`` skips the components' domain checks (fitted values, judged by plausibility).
+        ``catalogue``: default :data:`~delan_ros.sim.catalogue.CATALOGUE` (or that of ``effects``
+        when it is an :class:`Effects`).
+
+        Raises:
+            ValueError: unknown effect or parameter, missing required parameter, wrong size, bad value.
+        """
+        if isinstance(effects, Effects) and (catalogue is None or catalogue is effects.catalogue):
+            return effects
+        cat = catalogue if catalogue is not None else CATALOGUE
+        out = {name: _normalised(cat.component(name), params, check)
+               for name, params in (effects or {}).items()}
+        return cls(out, cat, _PRIVATE)
+
+    @classmethod
+    def none(cls, catalogue: Catalogue | None = None) -> Effects:
+        """No effect (the nominal model)."""
+        return cls({}, catalogue if catalogue is not None else CATALOGUE, _PRIVATE)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        """Plain JSON / YAML types (lists and floats); :meth:`from_dict` reads it back."""
+        return {name: {k: _plain(v) for k, v in p.items()} for name, p in self._params.items()}
+
+    # -- derived sets (already valid: no validation) -------------------------------------------
+    def where(self, keep: Callable[[Effect], bool]) -> Effects:
+        """The effects whose component satisfies ``keep``."""
+        return Effects({name: p for name, p in self._params.items()
+                        if keep(self._catalogue.component(name))}, self._catalogue, _PRIVATE)
+
+    def without(self, *names: str) -> Effects:
+        """The effects but ``names``."""
+        return Effects({n: p for n, p in self._params.items() if n not in names}, self._catalogue,
+                       _PRIVATE)
+
+    def union(self, other: Effects) -> Effects:
+        """These effects with ``other``'s added (``other``'s parameters win), same catalogue."""
+        if other.catalogue is not self._catalogue:
+            raise ValueError("cannot join effects of two catalogues")
+        return Effects({**self._params, **other._params}, self._catalogue, _PRIVATE)
+
+    def in_domain(self) -> bool:
+        """Whether every parameter is inside its effect's domain (the components' ``check``):
+        fitted values built with ``check=False`` may not be."""
+        try:
+            for name, p in self._params.items():
+                self._catalogue.component(name).check(p)
+        except ValueError:
+            return False
+        return True
+
+    # -- reading ---------------------------------------------------------------------------------
+    @property
+    def catalogue(self) -> Catalogue:
+        """The catalogue the effects were validated against."""
+        return self._catalogue
+
+    def component(self, name: str) -> Effect:
+        """The component of effect ``name`` (in :attr:`catalogue`)."""
+        return self._catalogue.component(name)
+
+    def in_stage(self, stage: str) -> list[tuple[Effect, EffectParams]]:
+        """(component, parameters) of the effects of one stage, in catalogue order."""
+        return [(comp, self._params[comp.name]) for comp in self._catalogue.in_stage(stage)
+                if comp.name in self._params]
+
+    def __getitem__(self, name: str) -> EffectParams:
+        return self._params[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._params)
+
+    def __len__(self) -> int:
+        return len(self._params)
+
+    def _identity(self) -> tuple:
+        if self._key is None:
+            key = tuple(sorted((name, tuple((k, np.asarray(v).tobytes()) for k, v in p.items()))
+                               for name, p in self._params.items()))
+            object.__setattr__(self, "_key", (id(self._catalogue), key))
+        return self._key
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Effects):
+            return NotImplemented
+        return self._catalogue is other._catalogue and self._identity() == other._identity()
+
+    def __hash__(self) -> int:
+        return hash(self._identity())
+
+    def __repr__(self) -> str:
+        return f"Effects({self.to_dict()!r})"
+
+    def __copy__(self) -> Effects:
+        return self
+
+    def __deepcopy__(self, memo: dict) -> Effects:
+        return self
+
+    def __reduce__(self) -> tuple:
+        return (_rebuilt, ({name: dict(p) for name, p in self._params.items()}, self._catalogue))
 
 
-def effects_to_jsonable(effects: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Normalised effects as plain JSON types (lists and floats)."""
-    norm = validate_effects(effects)
-    return {name: {k: (v.tolist() if isinstance(v, np.ndarray) else float(v)) for k, v in p.items()}
-            for name, p in norm.items()}
+def _rebuilt(params: dict[str, dict[str, Any]], catalogue: Catalogue) -> Effects:
+    """An unpickled :class:`Effects` (its values were validated before pickling)."""
+    for p in params.values():
+        for value in p.values():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+    return Effects({name: MappingProxyType(p) for name, p in params.items()}, catalogue, _PRIVATE)
 
 
-def parse_effect_spec(text: str) -> tuple[str, EffectParams]:
-    """Parse ``name`` or ``name:key=v1,v2,...;key2=v`` (the ``--effect`` syntax) into (name, params).
+_PRIVATE = object()
+#: What the simulator's entry points accept: an :class:`Effects` (passed on as it is) or a plain
+#: mapping (a caller's edge: validated there, once).
+EffectsLike = Union[Effects, Mapping[str, Mapping[str, Any] | None]]
+
+
+def as_effects(effects: EffectsLike | None, catalogue: Catalogue | None = None) -> Effects:
+    """``effects`` itself when it is an :class:`Effects`, else :meth:`Effects.from_dict` of it."""
+    return Effects.from_dict(effects, catalogue)
+
+
+def parse_effect_spec(text: str) -> tuple[str, dict[str, Any]]:
+    """Parse ``name`` or ``name:key=v1,v2,...;key2=v`` (the ``--effect`` syntax) into (name, params)
+    (raw values: validated where the effects are built).
 
     Keys may also be separated by ``:`` when values contain no colon, e.g.
     ``stribeck:c=1;s=2;v_s=0.05`` or ``payload:mass=1.2;com=0,0,0.05``.
     """
     name, _, rest = text.strip().partition(":")
-    params: EffectParams = {}
+    params: dict[str, Any] = {}
     for item in filter(None, (part.strip() for part in rest.replace(":", ";").split(";"))):
         key, eq, value = item.partition("=")
         if not eq:
@@ -118,38 +248,29 @@ def parse_effect_spec(text: str) -> tuple[str, EffectParams]:
             params[key.strip()] = [float(v) for v in value.split(",")]
         except ValueError as error:
             raise ValueError(f"effect '{name}': bad number in '{item}'") from error
-    validate_effects({name: params})
     return name, params
 
 
-def in_stage(effects: Mapping[str, EffectParams], stage: str) -> list[tuple[Any, EffectParams]]:
-    """(component, parameters) of the effects of one stage, in catalogue order."""
-    return [(comp, effects[name]) for name, comp in COMPONENTS.items()
-            if name in effects and comp.acts_on == stage]
-
-
 # -- model changes ---------------------------------------------------------------------------------
-def modified_model(robot: RobotModel, effects: Mapping[str, EffectParams]) -> RobotModel:
-    """A new model with the ``model`` effects (normalised params) applied; ``robot`` unchanged."""
+def modified_model(robot: RobotModel, effects: EffectsLike) -> RobotModel:
+    """A new model with the ``model`` effects applied; ``robot`` unchanged."""
     out = robot
-    for comp, params in in_stage(effects, "model"):
+    for comp, params in as_effects(effects).in_stage("model"):
         out = comp.modify(out, params)
     return out
 
 
 def rigid_body_torque(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                      effects: Mapping[str, Mapping[str, Any]] | None = None) -> np.ndarray:
+                      effects: EffectsLike | None = None) -> np.ndarray:
     """tau_rb (N, 6) [N m]: RNEA of the model with the model effects of ``effects``."""
-    norm = validate_effects({k: v for k, v in (effects or {}).items() if acts_on(k) == "model"})
-    return modified_model(robot, norm).rnea_batch(q, qd, qdd)
+    return modified_model(robot, as_effects(effects)).rnea_batch(q, qd, qdd)
 
 
-def torque_terms(effects: Mapping[str, EffectParams], x: TermInputs, *,
-                 friction_only: bool = False) -> np.ndarray:
-    """Sum (N, 6) [N m] of the torque terms of ``effects`` (normalised), in catalogue order; with
+def torque_terms(effects: EffectsLike, x: TermInputs, *, friction_only: bool = False) -> np.ndarray:
+    """Sum (N, 6) [N m] of the torque terms of ``effects``, in catalogue order; with
     ``friction_only`` only the friction components (the closed loop's plant friction)."""
     tau = np.zeros(np.shape(x.qd))
-    for comp, params in in_stage(effects, "torque"):
+    for comp, params in as_effects(effects).in_stage("torque"):
         if comp.friction or not friction_only:
             tau = tau + comp.torque(x, params)
     return tau
@@ -174,14 +295,14 @@ class MotorResponse:
 
 
 def apply_effects(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                  effects: Mapping[str, Mapping[str, Any] | None], *, wrench: np.ndarray | None = None,
+                  effects: EffectsLike, *, wrench: np.ndarray | None = None,
                   stamps: np.ndarray | None = None) -> np.ndarray:
     """Motor currents [A] of joint states under the active effects (:func:`motor_response`)."""
     return motor_response(robot, q, qd, qdd, effects, wrench=wrench, stamps=stamps).current
 
 
 def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                   effects: Mapping[str, Mapping[str, Any] | None], *, wrench: np.ndarray | None = None,
+                   effects: EffectsLike, *, wrench: np.ndarray | None = None,
                    stamps: np.ndarray | None = None) -> MotorResponse:
     """Motor currents [A] and torques of joint states under the active effects, in the order of the
     module doc.
@@ -189,33 +310,34 @@ def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.nda
     Args:
         robot: nominal model (left unchanged on return).
         q, qd, qdd: (N, 6) or (6,) joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
-        effects: {effect name: parameters} (see :mod:`delan_ros.sim.catalogue`); {} gives RNEA / drive_gain.
+        effects: the :class:`Effects` (a plain mapping is validated here); none gives RNEA / drive_gain.
         wrench: (N, 6) environment wrench on the flange, tool0 [N, N m]; required by and used only
-            with ``external_wrench``.
-        stamps: (N,) int64 stamps [ns]; required by ``time_delay``.
+            with a wrench term (the component's ``wrench_term``).
+        stamps: (N,) int64 stamps [ns]; required by the ``timing`` effects.
     """
     single = np.ndim(q) == 1
     q = _rows(q, "q")
     n = q.shape[0]
     qd, qdd = _rows(qd, "qd", n), _rows(qdd, "qdd", n)
-    norm = validate_effects(effects)
-    if "external_wrench" in norm and wrench is None:
-        raise ValueError("effect 'external_wrench' needs the wrench (N, 6)")
-    timing = in_stage(norm, "timing")
+    norm = as_effects(effects)
+    for name in norm:
+        if norm.component(name).wrench_term and wrench is None:
+            raise ValueError(f"effect '{name}' needs the wrench (N, 6)")
+    timing = norm.in_stage("timing")
     if timing and stamps is None:
-        raise ValueError("effect 'time_delay' needs the stamps (N,)")
+        raise ValueError(f"effect '{timing[0][0].name}' needs the stamps (N,)")
 
     tau_rb = modified_model(robot, norm).rnea_batch(q, qd, qdd)
-    torque = in_stage(norm, "torque")
-    changed = bool(in_stage(norm, "model"))
+    torque = norm.in_stage("torque")
+    changed = bool(norm.in_stage("model"))
     flow = changed and any(comp.needs_flow for comp, _ in torque)
     x = TermInputs(robot, q, qd, qdd, tau_flow=robot.rnea_batch(q, qd, qdd) if flow else tau_rb,
                    wrench=None if wrench is None else _rows(wrench, "wrench", n))
     tau = tau_rb + torque_terms(norm, x)
 
-    gains = in_stage(norm, "gain")
+    gains = norm.in_stage("gain")
     current = drive_current(tau, gains[-1][0].gain(gains[-1][1]) if gains else robot.drive_gain)
-    for comp, params in in_stage(norm, "current"):
+    for comp, params in norm.in_stage("current"):
         current = current + comp.current(params, n)
     if timing:
         stamps = np.asarray(stamps)

@@ -18,7 +18,8 @@ from typing import Any, Mapping
 import yaml
 
 from delan_ros.data.outputs import write_text_atomic
-from delan_ros.sim.effects import EFFECTS, effects_to_jsonable, validate_effects
+from delan_ros.sim.catalogue import Catalogue
+from delan_ros.sim.effects import EFFECTS, Effects, EffectsLike, as_effects
 
 HEADER = ("# delan_ros params overlay: nominal model of params/{robot}.yaml + the effects below\n"
           "# (CONTRACT section 6 catalogue; usable with delan_ros.sim.effects.apply_effects).\n")
@@ -29,12 +30,14 @@ class Overlay:
     """An overlay file read: the robot it names (None: a bare effects mapping) and its effects."""
 
     robot: str | None
-    effects: dict[str, dict[str, Any]]
+    effects: Effects
     residual_spread: dict[str, Any] | None = None  # `delan calibrate`'s section (estimation/calibrate.py)
 
 
-def read_overlay(path: str | Path, robot: str | None = None) -> Overlay:
-    """The overlay file, effects validated; ``robot`` (if given) must match the overlay's robot.
+def read_overlay(path: str | Path, robot: str | None = None, catalogue: Catalogue | None = None
+                 ) -> Overlay:
+    """The overlay file, effects validated (against ``catalogue``, default the built-in one);
+    ``robot`` (if given) must match the overlay's robot.
 
     A bare mapping effect name -> parameters (the ``delan simulate --effects`` file) is accepted too.
 
@@ -47,7 +50,8 @@ def read_overlay(path: str | Path, robot: str | None = None) -> Overlay:
             raw = yaml.safe_load(stream)
     except yaml.YAMLError as error:
         raise ValueError(f"{path}: not valid YAML ({error})") from error
-    if isinstance(raw, dict) and raw and "effects" not in raw and set(raw) <= set(EFFECTS):
+    names = set(EFFECTS if catalogue is None else catalogue.names)
+    if isinstance(raw, dict) and raw and "effects" not in raw and set(raw) <= names:
         raw = {"effects": raw}  # a bare effects mapping, as `delan simulate --effects` reads
     if not isinstance(raw, dict) or not isinstance(raw.get("effects", {}), dict):
         raise ValueError(f"{path}: not a params overlay (expected a mapping with 'effects')")
@@ -56,7 +60,7 @@ def read_overlay(path: str | Path, robot: str | None = None) -> Overlay:
             and Path(str(robot)).stem != str(name):
         raise ValueError(f"{path}: overlay is for robot '{name}', not '{robot}'")
     try:
-        effects = validate_effects(raw.get("effects") or {})
+        effects = Effects.from_dict(raw.get("effects") or {}, catalogue)
     except ValueError as error:
         raise ValueError(f"{path}: {error}") from error
     spread = raw.get("residual_spread")
@@ -64,9 +68,10 @@ def read_overlay(path: str | Path, robot: str | None = None) -> Overlay:
                    spread if isinstance(spread, dict) else None)
 
 
-def load_overlay(path: str | Path, robot: str | None = None) -> dict[str, dict[str, Any]]:
+def load_overlay(path: str | Path, robot: str | None = None, catalogue: Catalogue | None = None
+                 ) -> Effects:
     """The effects of an overlay file (:func:`read_overlay`)."""
-    return read_overlay(path, robot).effects
+    return read_overlay(path, robot, catalogue).effects
 
 
 def _rounded(x: Any, digits: int = 7) -> Any:
@@ -80,11 +85,11 @@ def _rounded(x: Any, digits: int = 7) -> Any:
     return x
 
 
-def write_overlay(path: str | Path, robot: str, effects: Mapping[str, Mapping[str, Any]],
+def write_overlay(path: str | Path, robot: str, effects: EffectsLike,
                   provenance: Mapping[str, Any] | None = None) -> Path:
     """Write ``effects`` (catalogue form) as an overlay for ``robot``; returns the path."""
     path = Path(path)
-    doc: dict[str, Any] = {"robot": robot, "effects": _rounded(effects_to_jsonable(effects))}
+    doc: dict[str, Any] = {"robot": robot, "effects": _rounded(as_effects(effects).to_dict())}
     if provenance:
         doc["diagnose"] = dict(provenance)
     text = HEADER.format(robot=robot) + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None,

@@ -22,7 +22,7 @@ from delan_ros.data.frames import matrix_to_quaternion
 from delan_ros.data.outputs import write_text_atomic
 from delan_ros.data.recording import Recording
 from delan_ros.robot.model import RobotModel, load_robot
-from delan_ros.sim.effects import effects_to_jsonable, motor_response, validate_effects
+from delan_ros.sim.effects import Effects, EffectsLike, as_effects, motor_response
 from delan_ros.sim.forces import SCENARIOS, make_scenario, wrench_tool0
 from delan_ros.sim.motor import NoiseModel, downsample, preset
 from delan_ros.sim.trajectories import (TRAJECTORY_KINDS, Fourier, PointToPoint, RestToRest,
@@ -62,7 +62,7 @@ class SimConfig:
     scenario: str = "none"
     magnitude: float = 1.0
     preset: str = "ideal"
-    effects: dict[str, dict[str, Any]] = field(default_factory=dict)
+    effects: EffectsLike = field(default_factory=Effects.none)
     noise: NoiseModel | None = None
     seed: int = 0
     truth_extras: bool = False
@@ -70,6 +70,7 @@ class SimConfig:
     velocity_fraction: float = 0.5
 
     def __post_init__(self) -> None:
+        self.effects = as_effects(self.effects)  # validated once, here
         self.validate()
 
     def validate(self) -> None:
@@ -87,7 +88,6 @@ class SimConfig:
         for rate in (self.rate_hz, self.sim_rate_hz):
             if rate is not None and not rate > 0:
                 raise ValueError(f"rates must be > 0, got {rate}")
-        validate_effects(self.effects)
 
 
 def _trajectory_dict(traj: PointToPoint | RestToRest | Fourier) -> dict[str, Any]:
@@ -100,12 +100,12 @@ def _trajectory_dict(traj: PointToPoint | RestToRest | Fourier) -> dict[str, Any
 
 
 def arm_recording(robot: RobotModel, t: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
-                  effects: dict[str, dict[str, Any]], noise: NoiseModel, rng: np.random.Generator, *,
+                  effects: Effects, noise: NoiseModel, rng: np.random.Generator, *,
                   force_base: np.ndarray | None = None, truth_extras: bool = False,
                   meta: dict[str, Any] | None = None) -> Recording:
     """The recording of a simulated arm moving along (q, qd, qdd) at times t [s] (from START_NS).
 
-    Currents from :func:`motor_response` (``effects`` validated), TCP pose and twist of tool0, the
+    Currents from :func:`motor_response`, TCP pose and twist of tool0, the
     wrench of ``force_base`` (N, 3) [N] on the flange if given, then sensor noise drawn from ``rng``.
     """
     stamps = START_NS + np.round(t * 1e9).astype(np.int64)
@@ -137,10 +137,12 @@ class Simulator:
             raise ValueError(f"sim rate {self.sim_rate_hz:g} Hz must be an integer multiple of the "
                              f"output rate {self.rate_hz:g} Hz")
         base = preset(config.preset, self.robot.params.gear_ratio)
-        effects = {**base.effects, **config.effects}
-        if config.scenario != "none":
-            effects["external_wrench"] = {}
-        self.effects = validate_effects(effects)
+        given = as_effects(config.effects)
+        effects = Effects.from_dict(base.effects, given.catalogue).union(given)
+        if config.scenario != "none":  # the wrench terms of the catalogue act
+            effects = effects.union(Effects.from_dict(
+                {comp.name: {} for comp in given.catalogue.wrench_terms()}, given.catalogue))
+        self.effects = effects
         self.noise = config.noise if config.noise is not None else base.noise
 
     def recording(self, index: int) -> tuple[Recording, dict[str, Any]]:
@@ -167,10 +169,10 @@ class Simulator:
         """The truth document of the run: configuration, effects, noise, per-recording draws."""
         cfg = asdict(self.config)
         cfg["noise"] = None if self.config.noise is None else self.config.noise.to_dict()
-        cfg["effects"] = effects_to_jsonable(self.config.effects)
+        cfg["effects"] = as_effects(self.config.effects).to_dict()
         params = self.robot.params
         return {"robot": self.robot.name, "config": cfg, "rate_hz": self.rate_hz,
-                "sim_rate_hz": self.sim_rate_hz, "effects": effects_to_jsonable(self.effects),
+                "sim_rate_hz": self.sim_rate_hz, "effects": self.effects.to_dict(),
                 "noise": self.noise.to_dict(), "nominal_drive_gain": params.drive_gain.tolist(),
                 "gear_ratio": params.gear_ratio.tolist(), "recordings": list(entries)}
 

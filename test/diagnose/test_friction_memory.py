@@ -13,7 +13,7 @@ from delan_ros.sim.overlay import load_overlay, write_overlay
 from delan_ros.robot import load_robot
 from delan_ros.sim.catalogue.friction_memory import friction_memory
 from delan_ros.sim.closed_loop import run_closed_loop
-from delan_ros.sim.effects import apply_effects, validate_effects
+from delan_ros.sim.effects import Effects, apply_effects
 from delan_ros.sim.trajectories import RestToRest
 
 from . import indgen
@@ -54,7 +54,7 @@ def test_dahl_torque_holds_at_rest_turns_over_x0_and_matches_the_ode():
              - apply_effects(robot, q, zero, zero, {}))
     np.testing.assert_allclose(extra, f / robot.drive_gain, atol=1e-12)
     with pytest.raises(ValueError, match="x0 must be > 0"):
-        validate_effects({"friction_memory": {"c": C, "x0": 0.0}})
+        Effects.from_dict({"friction_memory": {"c": C, "x0": 0.0}})
 
 
 def test_closed_loop_carries_the_memory_state():
@@ -82,7 +82,7 @@ def test_overlay_round_trip_and_merge():
     from pathlib import Path
 
     with tempfile.TemporaryDirectory() as tmp:
-        path = write_overlay(Path(tmp) / "o.yaml", "ur10e", validate_effects(effects))
+        path = write_overlay(Path(tmp) / "o.yaml", "ur10e", Effects.from_dict(effects))
         back = load_overlay(path, "ur10e")
     np.testing.assert_allclose(apply_effects(robot, q, zero, zero, back),
                                apply_effects(robot, q, zero, zero, effects), atol=1e-9)

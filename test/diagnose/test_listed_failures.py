@@ -152,6 +152,7 @@ def test_excluded_joint_comes_back_where_its_fit_is_plausible():
     # the same data with viscous friction excluded on joints 2 and 3 (as after an implausible
     # fit there): it is readmitted on joint 2, where it acts (b = 3.25), and not on joint 3
     from delan_ros.diagnose.data import block_split
+    from delan_ros.diagnose.moves import select
     from delan_ros.diagnose.selection import DiagnoseConfig, Selector
     from delan_ros.diagnose.terms import Context
 
@@ -159,8 +160,8 @@ def test_excluded_joint_comes_back_where_its_fit_is_plausible():
     rec = randomsuite.record(case)
     ctx = Context(load_robot(case.robot), rec.data, None)
     excluded = np.array([False, False, True, True, False, False])
-    order = Selector(ctx, block_split(rec.data), DiagnoseConfig(),
-                     {"viscous_friction": excluded}).run()
+    order = select(Selector(ctx, block_split(rec.data), DiagnoseConfig(),
+                            {"viscous_friction": excluded}))
     joints = {entry.effect: np.flatnonzero(entry.joints).tolist() for entry in order}
     assert joints.get("viscous_friction") == case.joints["viscous_friction"] == [0, 2], joints
     assert joints.get("stribeck") == case.joints["stribeck"] == [2, 3], joints

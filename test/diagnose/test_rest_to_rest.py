@@ -10,7 +10,7 @@ from delan_ros.data.datasets import dataset_from_recordings
 from delan_ros.diagnose import diagnose
 from delan_ros.diagnose.data import from_dataset
 from delan_ros.robot import load_robot, load_robot_params
-from delan_ros.sim.effects import validate_effects
+from delan_ros.sim.effects import Effects
 from delan_ros.sim.motor import preset
 from delan_ros.sim.simulate import arm_recording
 from delan_ros.sim.trajectories import random_trajectory, sample_times
@@ -51,7 +51,7 @@ def _realistic_ptp(effects: dict, seed: int, rate: float = 125.0) -> tuple:
     recs = []
     for k in range(2):
         q, qd, qdd = indgen.point_to_point(rng, 40.0)(t)
-        recs.append(arm_recording(robot, t, q, qd, qdd, validate_effects({**arm.effects, **effects}),
+        recs.append(arm_recording(robot, t, q, qd, qdd, Effects.from_dict({**arm.effects, **effects}),
                                   arm.noise, rng))
     return robot, from_dataset(dataset_from_recordings(recs, robot="ur10e"))
 
@@ -73,7 +73,7 @@ def test_no_spurious_delay_beside_stribeck_and_offset_at_500_hz():
     robot = load_robot("ur10e")
     c, s, o = np.zeros(6), np.zeros(6), np.zeros(6)
     c[[1, 3]], s[[1, 3]], o[[1, 2]] = [3.0, 1.5], [7.0, 3.0], [0.15, -0.1]
-    effects = validate_effects({"stribeck": {"c": c, "s": s, "v_s": 0.1},
+    effects = Effects.from_dict({"stribeck": {"c": c, "s": s, "v_s": 0.1},
                                 "current_offset": {"offset": o}})
     noise = preset("realistic", robot.params.gear_ratio).noise
     rng, rate = np.random.default_rng(2), 500.0

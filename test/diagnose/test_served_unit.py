@@ -14,7 +14,7 @@ from delan_ros.diagnose import diagnose
 from delan_ros.diagnose.data import from_dataset
 from delan_ros.excite.design import ExciteConfig, design
 from delan_ros.robot import load_robot
-from delan_ros.sim.effects import validate_effects
+from delan_ros.sim.effects import Effects
 from delan_ros.sim.motor import preset
 from delan_ros.sim.simulate import arm_recording
 
@@ -26,7 +26,7 @@ def test_viscous_friction_of_every_joint_is_found_beside_the_presets_friction():
     excitation = design(robot, ExciteConfig(duration=120.0, seed=0)).excitation
     t, q, qd, qdd = excitation.sample(125.0)
     unit = preset("realistic", robot.params.gear_ratio)  # what StreamSource.from_trajectory serves
-    effects = validate_effects({**unit.effects, "viscous_friction": {"b": B}})
+    effects = Effects.from_dict({**unit.effects, "viscous_friction": {"b": B}})
     rec = arm_recording(robot, t - t[0], q, qd, qdd, effects, unit.noise, np.random.default_rng(0))
     result = diagnose(robot, from_dataset(dataset_from_recordings([rec], robot="ur10e")))
     found = {f.effect: f for f in result.findings}

@@ -16,8 +16,10 @@ from scipy.spatial.transform import Rotation
 from delan_ros.robot import load_robot
 from delan_ros.robot.model import RobotModel
 from delan_ros.robot.params import params_from_dict
-from delan_ros.sim.effects import (EFFECTS, SPECS, apply_effects, parse_effect_spec,
-                                   validate_effects)
+from delan_ros.sim.catalogue import CATALOGUE
+from delan_ros.sim.effects import EFFECTS, Effects, apply_effects, parse_effect_spec
+
+SPECS = {comp.name: comp.params for comp in CATALOGUE}
 
 N = 40
 RATE = 500.0
@@ -270,7 +272,7 @@ def test_all_effects_together(robot, states):
 ])
 def test_invalid_effects(effects, message):
     with pytest.raises(ValueError, match=message):
-        validate_effects(effects)
+        Effects.from_dict(effects)
 
 
 def test_parse_effect_spec():
@@ -279,7 +281,7 @@ def test_parse_effect_spec():
     name, params = parse_effect_spec("stribeck:c=1;s=2;v_s=0.05")
     assert name == "stribeck" and params == {"c": [1.0], "s": [2.0], "v_s": [0.05]}
     assert parse_effect_spec("external_wrench") == ("external_wrench", {})
-    assert validate_effects({"viscous_friction": {"b": 0.5}})["viscous_friction"]["b"].shape == (6,)
+    assert Effects.from_dict({"viscous_friction": {"b": 0.5}})["viscous_friction"]["b"].shape == (6,)
     with pytest.raises(ValueError):
         parse_effect_spec("viscous_friction:b=x")
     with pytest.raises(ValueError):

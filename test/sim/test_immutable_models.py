@@ -24,7 +24,7 @@ def _state(robot) -> tuple[np.ndarray, ...]:
 def test_modified_model_leaves_the_robot_alone() -> None:
     robot = load_robot("ur10e")
     before = _state(robot)
-    effects = fx.validate_effects({"payload": {"mass": 2.0, "com": [0.0, 0.0, 0.1]},
+    effects = fx.Effects.from_dict({"payload": {"mass": 2.0, "com": [0.0, 0.0, 0.1]},
                                    "gravity_tilt": {"angle_rad": 0.05, "axis": [1.0, 0.0, 0.0]}})
     changed = fx.modified_model(robot, effects)
     assert changed is not robot and changed.model is not robot.model

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import SIGN_SMOOTHING, ONES, ZEROS, Effect, ParamSpec, TermInputs, smooth_sign
+from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.friction import negative_levels
 
 
@@ -26,12 +27,13 @@ class AsymmetricCoulomb(Effect):
     needs_flow = True
     lookalikes = ("coulomb_friction", "stribeck", "viscous_friction", "current_offset")
     simpler = "coulomb_friction"
+    tell_apart = {"coulomb_friction": "record motion with and against gravity"}
     plainer = ("current_offset",)  # on a gravity-loaded joint t_dir = -t_rev is an offset
 
-    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+    def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
         return asymmetric_coulomb(x.qd, x.tau_flow, p["t_dir"], p["t_rev"])
 
-    def slope(self, p: dict) -> np.ndarray:
+    def slope(self, p: EffectParams) -> np.ndarray:
         return np.max([np.abs(p[k]) for k in ("t_dir", "t_rev")], axis=0) / SIGN_SMOOTHING
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:

@@ -8,7 +8,7 @@ The simulator (:func:`delan_ros.sim.effects.apply_effects`, the closed loop) and
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar, Mapping, Protocol
 
 import numpy as np
 
@@ -16,7 +16,11 @@ SIGN_SMOOTHING = 0.01  # [rad/s]: sign(qd) ~ tanh(qd / 0.01) (CONTRACT section 6
 ONES = np.ones(6)
 ZEROS = np.zeros(6)
 
-EffectParams = dict[str, Any]
+EffectParams = Mapping[str, Any]
+#: Order of application (CONTRACT section 6 / :func:`delan_ros.sim.effects.apply_effects`).
+STAGES = ("model", "torque", "gain", "current", "timing")
+#: How the diagnosis fits an effect (see :class:`Effect`).
+FITS = ("linear", "gain", "delay", "given", "none")
 
 
 def smooth_sign(qd: np.ndarray) -> np.ndarray:
@@ -67,6 +71,84 @@ class TermInputs:
     state: dict[str, np.ndarray] | None = None
 
 
+class SampleData(Protocol):
+    """The measured samples a diagnosis fits (:class:`delan_ros.diagnose.data.DiagnoseData`)."""
+
+    @property
+    def q(self) -> np.ndarray: ...
+
+    @property
+    def qd(self) -> np.ndarray: ...
+
+    @property
+    def qdd(self) -> np.ndarray: ...
+
+    @property
+    def wrench(self) -> np.ndarray | None: ...
+
+    def __len__(self) -> int: ...
+
+    def segments(self) -> list[np.ndarray]: ...
+
+
+class FitContext(Protocol):
+    """What a component's diagnosis hooks read (:class:`delan_ros.diagnose.terms.Context`): the
+    data, the robot, the base model's currents, torques and gains, and a cache."""
+
+    @property
+    def data(self) -> SampleData: ...
+
+    @property
+    def robot(self) -> Any: ...
+
+    @property
+    def i0(self) -> np.ndarray: ...
+
+    @property
+    def tau_rb0(self) -> np.ndarray: ...
+
+    @property
+    def g0(self) -> np.ndarray: ...
+
+    def base_model(self) -> Any: ...
+
+    def columns(self, name: str, v_s: Any = None) -> np.ndarray: ...
+
+    def cached(self, key: tuple, build: Callable[[], np.ndarray], keep: int | None = None
+               ) -> np.ndarray: ...
+
+
+class FittedChange(Protocol):
+    """A fitted change on top of the base model (:class:`delan_ros.diagnose.fit.Fit`)."""
+
+    @property
+    def theta(self) -> dict[str, np.ndarray]: ...
+
+    @property
+    def searched(self) -> dict[str, Any]: ...
+
+    @property
+    def kappa(self) -> np.ndarray: ...
+
+    @property
+    def delay(self) -> float: ...
+
+    def replaced(self, **changes: Any) -> FittedChange: ...
+
+
+@dataclass(frozen=True)
+class Pair:
+    """A candidate of two effects tried together by the diagnosis (each alone fits poorly).
+
+    Attributes:
+        partner: the other effect (the candidate is ``<declaring effect>+<partner>``).
+        lookalikes: effects whose signature resembles the pair's.
+    """
+
+    partner: str
+    lookalikes: tuple[str, ...] = ()
+
+
 class Effect:
     """One catalogue effect. Subclasses set the class attributes and the methods of their stage.
 
@@ -96,6 +178,13 @@ class Effect:
         simpler: a special case this effect contains (chosen unless this one is significantly better).
         plainer: look-alikes with fewer parameters preferred to this one unless it is significantly
             better (parsimony across look-alikes the data may not separate).
+        tell_apart: look-alike -> what recording tells the two apart (the diagnosis's notes).
+        pair: a :class:`Pair` tried as one candidate with another effect, or None.
+        iterative: nonlinear in its parameters (a :meth:`correction`): the fit iterates.
+        wrench_term: its torque is the recorded environment wrench (no parameter): it needs the
+            wrench, the simulator adds it where a force scenario acts.
+        no_plant: why the closed loop refuses it as a plant effect (it only changes what is
+            measured), or None.
     """
 
     name: ClassVar[str] = ""
@@ -115,6 +204,11 @@ class Effect:
     lookalikes: ClassVar[tuple[str, ...]] = ()
     simpler: ClassVar[str | None] = None
     plainer: ClassVar[tuple[str, ...]] = ()
+    tell_apart: ClassVar[Mapping[str, str]] = {}
+    pair: ClassVar[Pair | None] = None
+    iterative: ClassVar[bool] = False
+    wrench_term: ClassVar[bool] = False
+    no_plant: ClassVar[str | None] = None
 
     # -- validation --------------------------------------------------------------------------
     def check(self, p: EffectParams) -> None:
@@ -148,6 +242,11 @@ class Effect:
         """Stateful effects: the state (6,) after the joints moved from ``q_from`` to ``q_to``."""
         raise NotImplementedError
 
+    def armature(self, p: EffectParams) -> np.ndarray | None:
+        """Its reflected inertia (6,) [kg m^2] on the diagonal of the mass matrix (the closed loop's
+        ABA armature, the overlay model's H), or None (default): not an inertia."""
+        return None
+
     def gain(self, p: EffectParams) -> np.ndarray:
         """``gain`` effects: the true drive gains (6,) [N m/A]."""
         raise NotImplementedError
@@ -160,20 +259,24 @@ class Effect:
         """``timing`` effects: the measured currents (N, 6) of the true ones."""
         raise NotImplementedError
 
+    def lag(self, p: EffectParams) -> float:
+        """``timing`` effects: the delay [s] the currents lag by (the diagnosis's base delay)."""
+        raise NotImplementedError
+
     # -- diagnosis ---------------------------------------------------------------------------
-    def columns(self, ctx: Any, nonlinear: float | None = None) -> np.ndarray:
+    def columns(self, ctx: FitContext, nonlinear: float | None = None) -> np.ndarray:
         """``linear`` effects: regressor columns (N, 6, k) per unit parameter, *torque* units for
         torque / model effects (the context divides by the gain), current units otherwise.
         ``ctx``: a :class:`delan_ros.diagnose.terms.Context`."""
         raise NotImplementedError
 
-    def correction(self, ctx: Any, theta: np.ndarray, others: dict[str, np.ndarray]
+    def correction(self, ctx: FitContext, theta: np.ndarray, others: dict[str, np.ndarray]
                    ) -> np.ndarray | None:
         """Exact minus linear current (N, 6) at ``theta`` (nonlinear effects, and interactions with
         the ``others`` fitted with it: effect -> its theta), or None."""
         return None
 
-    def identifiable(self, ctx: Any, noise: np.ndarray) -> np.ndarray:
+    def identifiable(self, ctx: FitContext, noise: np.ndarray) -> np.ndarray:
         """Joints (6,) where the diagnosis may fit it at all (``noise``: (6,) noise std [A]).
         Default: every joint."""
         return np.ones(6, dtype=bool)
@@ -184,20 +287,26 @@ class Effect:
         Coulomb level); default every joint."""
         return np.ones(6, dtype=bool)
 
-    def counterpart(self, fit: Any) -> Any | None:
+    def counterpart(self, fit: FittedChange) -> FittedChange | None:
         """A fit of the same form (a :class:`delan_ros.diagnose.fit.Fit` to refit from, its
         nonlinear parameters held) that the finding must beat significantly held out, because it
         shares everything with the finding but the physics (a delay's mirror image, an advance
         with the same interpolation between samples); None (default): no such test."""
         return None
 
-    def report(self, ctx: Any, fit: Any, mask: np.ndarray) -> EffectParams | None:
+    def report(self, ctx: FitContext, fit: FittedChange, mask: np.ndarray) -> EffectParams | None:
         """Catalogue parameters of a fitted change (:class:`delan_ros.diagnose.fit.Fit`) on the
         joints of ``mask``; None when nothing is left. Default: per-joint linear parameters named
         after :attr:`params`, 0 off the mask."""
         theta = fit.theta[self.name]
         return {spec.name: np.where(mask, theta[:, k], 0.0)
                 for k, spec in enumerate(s for s in self.params if s.kind == "joint")}
+
+    def valid_change(self, base: EffectParams | None, delta: EffectParams | None) -> bool:
+        """Whether a fitted change (``delta``, as :meth:`report` gives it; None: nothing left) on
+        top of the base model's parameters (None: not in it) can be accepted at all (a payload's
+        total mass >= 0). Default: always."""
+        return True
 
     def merge(self, base: EffectParams, delta: EffectParams) -> EffectParams | None:
         """The base model's parameters extended by a fitted change (None: the effect cancels).

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import SIGN_SMOOTHING, Effect, ParamSpec, TermInputs, smooth_sign
+from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.friction import negative_levels
 
 
@@ -21,10 +22,10 @@ class CoulombFriction(Effect):
     friction = True
     lookalikes = ("viscous_friction", "stribeck", "asymmetric_coulomb", "current_offset")
 
-    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+    def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
         return coulomb_friction(x.qd, p["c"])
 
-    def slope(self, p: dict) -> np.ndarray:
+    def slope(self, p: EffectParams) -> np.ndarray:
         return np.max([np.abs(p[k]) for k in ("c",)], axis=0) / SIGN_SMOOTHING
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:

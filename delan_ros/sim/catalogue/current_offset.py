@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import Effect, ParamSpec
+from delan_ros.sim.catalogue.base import EffectParams
 
 MAX_SHARE = 0.15  # plausible: |offset| up to 15 % of the joint's rated current (max torque / gain)
 
@@ -19,8 +20,10 @@ class CurrentOffset(Effect):
     acts_on = "current"
     params = (ParamSpec("offset", "joint", "A"),)
     lookalikes = ("coulomb_friction", "asymmetric_coulomb", "gravity_tilt")
+    tell_apart = {"asymmetric_coulomb": "record a standstill", "coulomb_friction": "record a standstill",
+                  "stribeck": "record a standstill"}
 
-    def current(self, p: dict, n: int) -> np.ndarray:
+    def current(self, p: EffectParams, n: int) -> np.ndarray:
         return current_offset(p["offset"], n)
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import Effect, ParamSpec
+from delan_ros.sim.catalogue.base import EffectParams
 
 GAIN_TOLERANCE = 0.3  # plausible: within +-30 % of the nominal gain
 MIN_CURRENT = 1.0  # [noise std] RMS of the base model current a joint gain is fitted on
@@ -22,11 +23,11 @@ class DriveGainError(Effect):
     fit = "gain"
     lookalikes = ("payload", "gravity_tilt", "rotor_inertia")
 
-    def check(self, p: dict) -> None:
+    def check(self, p: EffectParams) -> None:
         if np.any(p["gain"] <= 0):
             raise ValueError(f"effect 'drive_gain_error': gains must be > 0, got {p['gain']}")
 
-    def gain(self, p: dict) -> np.ndarray:
+    def gain(self, p: EffectParams) -> np.ndarray:
         return p["gain"]
 
     def identifiable(self, ctx, noise) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import Effect, TermInputs
+from delan_ros.sim.catalogue.base import EffectParams
 
 
 def external_wrench(robot, q: np.ndarray, wrench: np.ndarray) -> np.ndarray:
@@ -16,9 +17,10 @@ class ExternalWrench(Effect):
     name = "external_wrench"
     per_joint = False
     fit = "given"
+    wrench_term = True
     lookalikes = ("payload", "gravity_tilt")
 
-    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+    def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
         if x.wrench is None:
             raise ValueError("effect 'external_wrench' needs the wrench (N, 6)")
         return external_wrench(x.robot, x.q, x.wrench)

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
 import numpy as np
 
 
-def negative_levels(effect: str, p: dict[str, Any], keys: tuple[str, ...], joints: list[int]
+def negative_levels(effect: str, p: Mapping[str, Any], keys: tuple[str, ...], joints: list[int]
                     ) -> list[str]:
     """Problems for friction levels below zero on ``joints`` (friction never drives a joint)."""
     out = []

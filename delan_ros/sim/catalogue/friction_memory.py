@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import Effect, ParamSpec, TermInputs
+from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.friction import negative_levels
 
 X0_RANGE = (2e-4, 0.2)  # [rad] plausible (and searched) Dahl lengths
@@ -84,16 +85,16 @@ class FrictionMemory(Effect):
     lookalikes = ("coulomb_friction", "stribeck", "asymmetric_coulomb", "current_offset")
     plainer = ("coulomb_friction",)
 
-    def check(self, p: dict) -> None:
+    def check(self, p: EffectParams) -> None:
         if not np.all(np.asarray(p["x0"]) > 0):
             raise ValueError(f"effect 'friction_memory': x0 must be > 0 on every joint, got {p['x0']}")
 
-    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+    def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
         if x.state is not None and self.name in x.state:
             return np.broadcast_to(x.state[self.name], np.shape(x.qd)).copy()
         return friction_memory(x.q, p["c"], p["x0"])
 
-    def start_state(self, p: dict) -> np.ndarray:
+    def start_state(self, p: EffectParams) -> np.ndarray:
         return np.zeros(6)
 
     def advance(self, state, q_from, q_to, p) -> np.ndarray:

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from delan_ros.sim.catalogue.base import Effect, ParamSpec
+from delan_ros.sim.catalogue.base import EffectParams
 
 MAX_TILT = np.deg2rad(20.0)  # [rad] plausible tilt of a mounted base
 
@@ -58,12 +59,13 @@ class GravityTilt(Effect):
     params = (ParamSpec("angle_rad", "scalar", "rad"), ParamSpec("axis", "vec3", "1"))
     per_joint = False
     lookalikes = ("payload", "drive_gain_error", "current_offset")
+    iterative = True  # the exact tilted gravity is a correction
 
-    def check(self, p: dict) -> None:
+    def check(self, p: EffectParams) -> None:
         if not np.linalg.norm(p["axis"]) > 0:
             raise ValueError("effect 'gravity_tilt': axis must be a non-zero vector")
 
-    def modify(self, robot: Any, p: dict) -> Any:
+    def modify(self, robot: Any, p: EffectParams) -> Any:
         return robot.with_gravity(tilted_gravity(robot.gravity_vector, p["angle_rad"], p["axis"]))
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:

@@ -14,6 +14,7 @@ import pinocchio as pin
 from delan_ros.robot.model import inertia_matrix
 from delan_ros.robot.plausibility import RATED_PAYLOAD
 from delan_ros.sim.catalogue.base import Effect, ParamSpec
+from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.gravity_tilt import tilt_params, tilted_gravity
 
 MAX_COM = 0.3  # [m] plausible payload centre of mass distance from the flange
@@ -84,12 +85,15 @@ class Payload(Effect):
               ParamSpec("inertia", "joint", "kg m^2", (0.0,) * 6))
     per_joint = False
     lookalikes = ("gravity_tilt", "drive_gain_error", "rotor_inertia")
+    tell_apart = {"gravity_tilt": "record several wrist orientations",
+                  "drive_gain_error": "record the same motion without the payload"}
+    iterative = True  # the point mass's rotational inertia is a correction
 
-    def check(self, p: dict) -> None:
+    def check(self, p: EffectParams) -> None:
         if not p["mass"] >= 0:
             raise ValueError(f"effect 'payload': mass must be >= 0, got {p['mass']}")
 
-    def modify(self, robot: Any, p: dict) -> Any:
+    def modify(self, robot: Any, p: EffectParams) -> Any:
         return robot.with_payload(p["mass"], p["com"], p["inertia"], added=True)
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
@@ -110,6 +114,10 @@ class Payload(Effect):
                     gravity_regressor(ctx)).reshape(n * 24, 3))
                 out = out + ((load @ change).reshape(n * 6, 4) @ np.asarray(theta[:4])).reshape(n, 6)
         return out / ctx.g0
+
+    def valid_change(self, base, delta) -> bool:
+        """A change is accepted only with a total mass >= 0 (base + change)."""
+        return float((delta or {}).get("mass", 0.0)) + float((base or {}).get("mass", 0.0)) >= 0.0
 
     def report(self, ctx, fit, mask):
         return payload_params(ctx.robot, fit.theta[self.name])

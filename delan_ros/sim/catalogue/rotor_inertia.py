@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import Effect, ParamSpec, TermInputs
+from delan_ros.sim.catalogue.base import EffectParams
 
 
 def rotor_inertia(qdd: np.ndarray, inertia: np.ndarray) -> np.ndarray:
@@ -19,8 +20,11 @@ class RotorInertia(Effect):
     params = (ParamSpec("inertia", "joint", "kg m^2"),)
     lookalikes = ("drive_gain_error", "payload", "time_delay")
 
-    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+    def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
         return rotor_inertia(x.qdd, p["inertia"])
+
+    def armature(self, p: EffectParams) -> np.ndarray:
+        return np.asarray(p["inertia"], dtype=float)
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
         return rotor_inertia(ctx.data.qdd, np.ones(6))[:, :, None]

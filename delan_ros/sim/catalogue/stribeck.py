@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import SIGN_SMOOTHING, ONES, ZEROS, Effect, ParamSpec, TermInputs
+from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.base import smooth_sign
 from delan_ros.sim.catalogue.friction import negative_levels
 
@@ -28,16 +29,17 @@ class Stribeck(Effect):
     search_default = 0.1
     lookalikes = ("coulomb_friction", "asymmetric_coulomb", "viscous_friction", "current_offset")
     simpler = "coulomb_friction"
+    tell_apart = {"coulomb_friction": "record slow motion (below 0.1 rad/s)"}
     plainer = ("current_offset",)  # on a gravity-loaded joint t_dir = -t_rev is an offset
 
-    def check(self, p: dict) -> None:
+    def check(self, p: EffectParams) -> None:
         if not p["v_s"] > 0:
             raise ValueError(f"effect 'stribeck': v_s must be > 0, got {p['v_s']}")
 
-    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+    def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
         return stribeck(x.qd, p["c"], p["s"], p["v_s"])
 
-    def slope(self, p: dict) -> np.ndarray:
+    def slope(self, p: EffectParams) -> np.ndarray:
         return np.max([np.abs(p[k]) for k in ("c", "s")], axis=0) / SIGN_SMOOTHING
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from delan_ros.sim.catalogue.base import Effect, ParamSpec
+from delan_ros.sim.catalogue.base import EffectParams
 
 MAX_DELAY = 0.1  # [s] plausible (and searched) delay
 
@@ -41,8 +42,10 @@ class TimeDelay(Effect):
     per_joint = False
     fit = "delay"
     lookalikes = ("rotor_inertia", "viscous_friction")
+    tell_apart = {"rotor_inertia": "record faster accelerations"}
+    no_plant = "time_delay only delays measured currents; it has no closed-loop plant effect"
 
-    def check(self, p: dict) -> None:
+    def check(self, p: EffectParams) -> None:
         if not p["delay_s"] >= 0:
             raise ValueError(f"effect 'time_delay': delay_s must be >= 0, got {p['delay_s']}")
 
@@ -53,9 +56,10 @@ class TimeDelay(Effect):
         # Interpolating the columns between samples averages their noise (noisy velocities through
         # a Coulomb tanh at standstill), and the friction edges at starts and stops favour a shift
         # of either sign: a delay only counts when it beats the advance of the same size.
-        from dataclasses import replace
+        return fit.replaced(delay=-fit.delay) if fit.delay > 0 else None
 
-        return replace(fit, delay=-fit.delay) if fit.delay > 0 else None
+    def lag(self, p) -> float:
+        return float(p["delay_s"])
 
     def report(self, ctx, fit, mask):
         return {"delay_s": float(fit.delay)}

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from delan_ros.sim.catalogue.base import Effect, ParamSpec, TermInputs
+from delan_ros.sim.catalogue.base import Effect, Pair, ParamSpec, TermInputs
+from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.friction import negative_levels
 
 
@@ -20,11 +21,14 @@ class ViscousFriction(Effect):
     params = (ParamSpec("b", "joint", "N m s/rad"),)
     friction = True
     lookalikes = ("coulomb_friction", "stribeck", "asymmetric_coulomb")
+    # Coulomb + viscous, the usual joint friction, is tried together (each alone fits it poorly)
+    pair = Pair("coulomb_friction", ("stribeck", "viscous_friction", "coulomb_friction",
+                                     "asymmetric_coulomb"))
 
-    def torque(self, x: TermInputs, p: dict) -> np.ndarray:
+    def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
         return viscous_friction(x.qd, p["b"])
 
-    def slope(self, p: dict) -> np.ndarray:
+    def slope(self, p: EffectParams) -> np.ndarray:
         return np.abs(p["b"])
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
