@@ -187,13 +187,13 @@ class Effects(Mapping[str, EffectParams]):
         if self._key is None:
             key = tuple(sorted((name, tuple((k, np.asarray(v).tobytes()) for k, v in p.items()))
                                for name, p in self._params.items()))
-            object.__setattr__(self, "_key", (id(self._catalogue), key))
+            object.__setattr__(self, "_key", (self._catalogue.names, key))
         return self._key
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Effects):
             return NotImplemented
-        return self._catalogue is other._catalogue and self._identity() == other._identity()
+        return self._catalogue == other._catalogue and self._identity() == other._identity()
 
     def __hash__(self) -> int:
         return hash(self._identity())

@@ -25,6 +25,7 @@ class QuadraticFriction(Effect):
     params = (ParamSpec("k", "joint", "N m s^2/rad^2"),)
     friction = True
     lookalikes = ("viscous_friction",)
+    tell_apart = {"viscous_friction": "record slow and fast motion"}
 
     def torque(self, x: TermInputs, p: dict) -> np.ndarray:
         return p["k"] * x.qd * np.abs(x.qd)

@@ -60,6 +60,12 @@ class Catalogue:
             return Catalogue(tuple(effect if c.name == effect.name else c for c in self.components))
         return Catalogue(self.components + (effect,))
 
+    def __reduce__(self) -> tuple:
+        # the default catalogue unpickles as itself (one set of built-in components per process)
+        if self is CATALOGUE:
+            return (_default, ())
+        return (Catalogue, (self.components,))
+
     @property
     def names(self) -> tuple[str, ...]:
         """The effect names, in catalogue order."""
@@ -128,3 +134,8 @@ class Catalogue:
 CATALOGUE = Catalogue((ViscousFriction(), CoulombFriction(), AsymmetricCoulomb(), Stribeck(),
                        RotorInertia(), Payload(), DriveGainError(), CurrentOffset(), ExternalWrench(),
                        TimeDelay(), GravityTilt(), FrictionMemory()))
+
+
+def _default() -> Catalogue:
+    """The default catalogue (what a pickled :data:`CATALOGUE` reads back as)."""
+    return CATALOGUE
