@@ -214,7 +214,9 @@ def regrow(sel: Selector, order: list[Accepted]) -> tuple[list[Accepted], bool]:
             continue
         if sel.excluded(entry.effect)[mask & ~old].any():
             # an excluded joint comes back only where its fit with every finding is plausible
-            total = merge_effects(sel.ctx.base, delta_effects(sel.ctx, cand.fit))
+            # (changes on top of the base model, judged on their total: a payload change < 0 on a
+            # base payload is a lighter payload)
+            total = merge_effects(sel.ctx.base, delta_effects(sel.ctx, cand.fit), check=False)
             if implausible(total, entry.effect,
                            np.flatnonzero(mask & ~old).tolist(), sel.ctx.robot):
                 mask = mask & ~sel.excluded(entry.effect)

@@ -67,8 +67,10 @@ def diagnose(robot: RobotModel, data: DiagnoseData, *,
     notes: list[str] = []
     if problems:  # keep only the plausible findings of the last run
         findings = [f for f in findings if not _implausible([f], effects, robot)]
-        effects = merge_effects(ctx.base, {f.effect: f.parameters for f in findings})
-        pred_ext = predict_effects(ctx, effects)
+        # the parameters are changes on top of the base model: their total is what must be valid
+        effects = merge_effects(ctx.base, {f.effect: f.parameters for f in findings}, check=False)
+        if effects.in_domain():
+            pred_ext = predict_effects(ctx, effects)
         loss = selector.scorer.loss(selector.scorer.sse(pred_ext))
         wrong_data = any(cause.startswith(WRONG_DATA) for cause in causes)
         if not wrong_data and best_loss is not None and not selector.better(loss, best_loss)[0]:

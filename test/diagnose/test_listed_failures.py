@@ -207,3 +207,29 @@ def test_recorded_order_is_no_data_problem(ur10e):
     result = diagnose(ur10e, rec.data)
     assert not result.data_problems, result.data_problems
     assert [f.effect for f in result.findings] == ["coulomb_friction"]
+
+
+def test_regrow_on_a_base_payload_takes_a_lighter_payload_change():
+    # `delan diagnose --extends` with a 2 kg payload in the overlay and 1.7 kg on the arm: an excluded
+    # joint coming back was judged on the merge of base and fitted changes with every change's domain
+    # checked, and the -0.3 kg payload *change* raised "mass must be >= 0" (the whole command failed)
+    from delan_ros.diagnose.data import block_split
+    from delan_ros.diagnose.moves import regrow
+    from delan_ros.diagnose.results import Accepted
+    from delan_ros.diagnose.selection import DiagnoseConfig, Selector
+    from delan_ros.diagnose.terms import Context
+
+    from .simdata import simulate
+
+    robot = load_robot("ur10e")
+    true = {"payload": {"mass": 1.7, "com": [0.0, 0.0, 0.05]},
+            "viscous_friction": {"b": [4.0, 5.0, 0.0, 0.0, 0.0, 0.0]}}
+    data = simulate(robot, true, 3, n_traj=1, duration=20.0)
+    ctx = Context(robot, data, {"payload": {"mass": 2.0, "com": [0.0, 0.0, 0.05]}})
+    excluded = np.array([False, True, False, False, False, False])  # as after an implausible fit
+    selector = Selector(ctx, block_split(data), DiagnoseConfig(), {"viscous_friction": excluded})
+    order = [Accepted("viscous_friction", np.array([True] + [False] * 5), 1.0, [], 10.0),
+             Accepted("payload", np.ones(6, dtype=bool), 1.0, [], 10.0)]
+    order, changed = regrow(selector, order)
+    joints = {entry.effect: np.flatnonzero(entry.joints).tolist() for entry in order}
+    assert changed and joints["viscous_friction"] == [0, 1], joints  # b = 5 on joint 1: plausible

@@ -269,6 +269,7 @@ def test_all_effects_together(robot, states):
     ({"drive_gain_error": {"gain": [10, 10, 10, 10, 10, -1]}}, "gains"),
     ({"gravity_tilt": {"angle_rad": 0.1, "axis": [0, 0, 0]}}, "axis"),
     ({"current_offset": {"offset": [np.nan] * 6}}, "finite"),
+    ({"payload": {"mass": 1.0, "inertia": [-0.01, 0.01, 0.01, 0, 0, 0]}}, "rigid body"),
 ])
 def test_invalid_effects(effects, message):
     with pytest.raises(ValueError, match=message):

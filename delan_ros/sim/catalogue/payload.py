@@ -92,6 +92,11 @@ class Payload(Effect):
     def check(self, p: EffectParams) -> None:
         if not p["mass"] >= 0:
             raise ValueError(f"effect 'payload': mass must be >= 0, got {p['mass']}")
+        try:  # the rotational inertia of a rigid body (what Pinocchio accepts)
+            pin.Inertia(1.0, np.zeros(3), inertia_matrix(p["inertia"]))
+        except RuntimeError:
+            raise ValueError(f"effect 'payload': inertia {np.round(p['inertia'], 6).tolist()} is not "
+                             "that of a rigid body (its 3x3 matrix must be positive)") from None
 
     def modify(self, robot: Any, p: EffectParams) -> Any:
         return robot.with_payload(p["mass"], p["com"], p["inertia"], added=True)
