@@ -11,9 +11,19 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("DELAN_SHARED", REPO.parent / "shared"))
 
-# Real DDS, but only on this machine and in a domain of our own.
+# Real DDS, but only on this machine and in a domain of our own: one per pytest-xdist worker of a run
+# (workers share PYTEST_XDIST_TESTRUNUID and are numbered gw0, gw1, ...), else one per process. A
+# ROS_DOMAIN_ID set before pytest is kept; one chosen here (marked) is replaced in each worker, which
+# inherits the controller's environment.
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.Random(os.getpid()).randint(1, 100)))
+if "ROS_DOMAIN_ID" not in os.environ or os.environ.get("DELAN_TEST_DOMAIN") == os.environ["ROS_DOMAIN_ID"]:
+    _worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    if _worker.startswith("gw"):
+        _domain = random.Random(os.environ.get("PYTEST_XDIST_TESTRUNUID", "")).randint(1, 80) \
+            + int(_worker[2:]) % 20
+    else:
+        _domain = random.Random(os.getpid()).randint(1, 100)
+    os.environ["ROS_DOMAIN_ID"] = os.environ["DELAN_TEST_DOMAIN"] = str(_domain)
 
 
 @pytest.fixture(scope="session")
@@ -30,3 +40,20 @@ def ur10e_real(shared_dir: Path) -> Path:
     if not path.is_dir():
         pytest.skip("../shared/data/ur10e_real is not present")
     return path
+
+
+# Test files that serve RTDE on the loopback port 30004 (ur_rtde knows no other port): under
+# pytest-xdist they run on one worker, one after the other, so no two servers pick the same address.
+LOOPBACK_RTDE = ("test/rtde/", "test/test_own_arm_chain.py", "test/robot/test_robot_provenance.py",
+                 "test/excite/test_excite.py")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Under pytest-xdist (``-n 2 --dist loadgroup``): one group per test file, so a module-scoped
+    fixture is built once, and one group for every file in :data:`LOOPBACK_RTDE`."""
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        path = Path(str(item.path)).resolve().relative_to(REPO).as_posix()
+        group = "loopback_rtde" if path.startswith(LOOPBACK_RTDE) else path
+        item.add_marker(pytest.mark.xdist_group(group))
