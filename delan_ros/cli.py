@@ -16,7 +16,7 @@ from typing import Callable
 
 from delan_ros.cli_args import (CommandError, bag_frames, bag_robot_arg, bag_topics, bags_robot,
                                 estimator_params, existing_path, positive_float, robot_arg,
-                                topic_args)
+                                robot_params, topic_args)
 from delan_ros.cli_robot import ROBOT_VERBS
 
 
@@ -67,7 +67,7 @@ def _line_range(value: str) -> tuple[int, int]:
 def _run_import(args: argparse.Namespace) -> int:
     from delan_ros.data.importers import import_csv_to_bag
 
-    report = import_csv_to_bag(args.file, args.robot, args.out, storage=args.storage,
+    report = import_csv_to_bag(args.file, robot_params(args.robot), args.out, storage=args.storage,
                                lines=args.lines, compress=args.compress,
                                tcp_offset=args.tcp_offset)
     print(report.summary())
@@ -94,7 +94,7 @@ def _add_info(sub: argparse._SubParsersAction) -> None:
 def _run_info(args: argparse.Namespace) -> int:
     from delan_ros.data.summary import summarize_bag
 
-    print(summarize_bag(args.bag, robot=args.robot))
+    print(summarize_bag(args.bag, robot=robot_params(args.robot)))
     return 0
 
 # -- verbs filled by later work (each owner replaces its stub) ---------------------------------
@@ -147,8 +147,10 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from delan_ros.sim.overlay import load_overlay
     from delan_ros.sim.effects import parse_effect_spec, validate_effects
     from delan_ros.sim.motor import NoiseModel
+    from delan_ros.robot.model import RobotModel
     from delan_ros.sim.simulate import SimConfig, simulate
 
+    robot = RobotModel(robot_params(args.robot))  # resolved once, passed as a value
     effects: dict = {}
     if args.effects is not None:  # a params overlay (delan diagnose --write-overlay) or bare effects
         effects.update(load_overlay(args.effects, args.robot))
@@ -162,7 +164,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
                        effects=effects, noise=NoiseModel() if args.no_noise else None,
                        seed=args.seed, truth_extras=args.truth_extras)
     paths = simulate(config, args.out, fmt=args.format, progress=not args.no_progress,
-                     compress=args.compress)
+                     compress=args.compress, robot=robot)
     print(f"wrote {len(paths)} bag(s) and truth.json to {args.out}")
     return 0
 
@@ -209,7 +211,7 @@ def _run_train(args: argparse.Namespace) -> int:
         ("max_minutes", args.max_minutes), ("prior_steps", args.prior_steps)) if value is not None}
     config = TrainConfig(model=args.model, seed=args.seed, data_fraction=args.data_fraction,
                          threads=args.threads, progress=not args.no_progress, **given)
-    robot = bags_robot(args.bags, args.robot)
+    robot = robot_params(bags_robot(args.bags, args.robot))  # resolved once, passed as a value
     from delan_ros.estimation.calibrate import calibrate_after_training
 
     topics = bag_topics(args)
@@ -247,7 +249,8 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
 def _run_evaluate(args: argparse.Namespace) -> int:
     from delan_ros.training.commands import evaluate_files
 
-    _, text = evaluate_files(args.model, args.bags, args.report, plots=args.plots, robot=args.robot,
+    robot = robot_params(args.robot)  # resolved once, passed as a value
+    _, text = evaluate_files(args.model, args.bags, args.report, plots=args.plots, robot=robot,
                              topics=bag_topics(args), frames=bag_frames(args))
     print(text)
     return 0
@@ -276,7 +279,8 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
 def _run_calibrate(args: argparse.Namespace) -> int:
     from delan_ros.estimation.calibrate import calibrate, thresholds_text
 
-    path, spread = calibrate(args.model, args.bags, robot=args.robot, out=args.out)
+    robot = robot_params(args.robot)  # resolved once, passed as a value
+    path, spread = calibrate(args.model, args.bags, robot=robot, out=args.out)
     print(f"residual spread of {len(args.bags)} recording(s) stored in {path}; "
           f"{thresholds_text(spread)}")
     return 0
@@ -337,14 +341,13 @@ def _run_replay(args: argparse.Namespace) -> int:
         config = EstimatorConfig.from_params(params)
     except (ValueError, TypeError) as error:
         raise CommandError(f"{args.params or 'params/estimator.yaml'}: {_one_line(error)}") from None
-    from delan_ros.robot.params import load_robot_params
 
     name = args.robot
     if name is None and args.model == "nominal":  # no model to take it from: the bag's
         from delan_ros.data.bags import read_bag_metadata
 
         name = read_bag_metadata(args.bag).get("robot")
-    robot = None if name is None else load_robot_params(name)  # resolved once, passed as a value
+    robot = robot_params(name)  # resolved once, passed as a value
     result = replay(args.bag, args.model, args.out, robot=robot, config=config,
                     report_path=args.report, plots=args.plots, with_inputs=not args.outputs_only,
                     topics=bag_topics(args), frames=frames_from_params(params),

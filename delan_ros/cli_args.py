@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, overload
+
+if TYPE_CHECKING:
+    from delan_ros.robot.params import RobotParams
 
 
 class CommandError(Exception):
@@ -23,6 +26,25 @@ def positive_float(value: str) -> float:
     if not number > 0:
         raise argparse.ArgumentTypeError(f"must be positive, got {value}")
     return number
+
+
+@overload
+def robot_params(robot: str) -> RobotParams: ...
+@overload
+def robot_params(robot: None) -> None: ...
+@overload
+def robot_params(robot: str | None) -> RobotParams | None: ...
+
+
+def robot_params(robot: str | None) -> RobotParams | None:
+    """``--robot`` resolved once, at the edge: its params, passed down as a value (None: not given).
+
+    Raises:
+        ValueError: an unknown robot type or a bad params YAML (one line naming the file).
+    """
+    from delan_ros.robot.params import load_robot_params
+
+    return None if robot is None else load_robot_params(robot)
 
 
 def robot_arg(parser: argparse.ArgumentParser, required: bool = True) -> None:

@@ -23,6 +23,7 @@ import numpy as np
 
 from delan_ros import topics as T
 from delan_ros.data.recording import Recording
+from delan_ros.robot.params import RobotParams
 from delan_ros.data.wrench_frame import (FLANGE_FRAMES, TCP_FRAME, WrenchFrames,
                                                tcp_offset_from_pose)
 
@@ -32,7 +33,8 @@ POSE_SAMPLES = 200  # TCP pose messages (the first inside the run) that measure 
 
 
 def wrench_in_tool0(rec: Recording, frames: WrenchFrames | None = None, *,
-                    topics: Mapping[str, str] | None = None, robot: str | Path | None = None
+                    topics: Mapping[str, str] | None = None,
+                    robot: RobotParams | str | Path | None = None
                     ) -> tuple[Recording, str | None]:
     """``rec`` with its wrench in tool0, or without a wrench and the warning saying why.
 
@@ -74,7 +76,7 @@ def wrench_in_tool0(rec: Recording, frames: WrenchFrames | None = None, *,
 
 
 def measured_tcp_offset(rec: Recording, *, topics: Mapping[str, str] | None = None,
-                        robot: str | Path | None = None) -> tuple[np.ndarray | None, str | None]:
+                        robot: RobotParams | str | Path | None = None) -> tuple[np.ndarray | None, str | None]:
     """The TCP offset [x, y, z, rx, ry, rz] in tool0 from the bag's TCP pose against the flange
     forward kinematics at the same instants (joint positions interpolated), over the first
     :data:`POSE_SAMPLES` poses (median position, mean rotation); (None, None) without a pose inside
@@ -114,9 +116,9 @@ def measured_tcp_offset(rec: Recording, *, topics: Mapping[str, str] | None = No
     t_rec = (rec.stamps - rec.stamps[0]) * 1e-9
     q = np.stack([np.interp(t, t_rec, rec.q[:, j]) for j in range(rec.q.shape[1])], axis=1)
     model = load_robot(robot or rec.meta.get("robot") or "ur10e")
-    p_fk, rot_fk = model.pose_batch(q)
+    flange = model.pose_batch(q)
     pose = np.asarray(poses)
-    return tcp_offset_from_pose(p_fk, rot_fk, pose[:, :3], pose[:, 3:]), topic
+    return tcp_offset_from_pose(flange.position, flange.rotation, pose[:, :3], pose[:, 3:]), topic
 
 
 def _dropped(rec: Recording, warning: str) -> tuple[Recording, str]:

@@ -28,7 +28,7 @@ from delan_ros.data.bagstorage import METADATA_RECORD
 from delan_ros.data.recording import Recording, RecordingError
 from delan_ros.data.typestore import typestore
 from delan_ros.joint_names import joint_prefix
-from delan_ros.robot.params import JOINT_NAMES, KNOWN_ROBOTS, load_robot_params
+from delan_ros.robot.params import JOINT_NAMES, KNOWN_ROBOTS, RobotParams, as_robot_params
 
 log = logging.getLogger(__name__)
 
@@ -65,31 +65,34 @@ def _messages(reader: Any, path: Path, connections: list[Any]) -> Iterator[tuple
 _JOINT_NAMES: dict[str, tuple[str, ...]] = {}  # robot name -> joint names (YAML parsed once)
 
 
-def _robot_joint_names(robot: str | Path | None) -> tuple[str, ...]:
+def _robot_joint_names(robot: RobotParams | str | Path | None) -> tuple[str, ...]:
     if robot is None:
         return JOINT_NAMES
+    if isinstance(robot, RobotParams):  # resolved at the edge: nothing to load
+        return robot.joint_names
     if isinstance(robot, str) and robot in KNOWN_ROBOTS:
         if robot not in _JOINT_NAMES:
-            _JOINT_NAMES[robot] = load_robot_params(robot).joint_names
+            _JOINT_NAMES[robot] = as_robot_params(robot).joint_names
         return _JOINT_NAMES[robot]
-    return load_robot_params(robot).joint_names
+    return as_robot_params(robot).joint_names
 
 
-def preload(robot: str | Path | None = None) -> None:
+def preload(robot: RobotParams | str | Path | None = None) -> None:
     """Import the bag libraries and parse the robot's joint names now (start-up, not I/O time)."""
     import rosbags.rosbag2  # noqa: F401 - the import is the point (ruamel.yaml etc., ~0.1 s)
 
     _robot_joint_names(robot)
 
 
-def read_bag(path: str | Path, robot: str | Path | None = None, *, require_current: bool = True,
-             topics: Mapping[str, str] | None = None, extras: bool = True,
+def read_bag(path: str | Path, robot: RobotParams | str | Path | None = None, *,
+             require_current: bool = True, topics: Mapping[str, str] | None = None, extras: bool = True,
              kinematics: bool = True) -> Recording:
     """Read a bag of CONTRACT section 2 into a time-aligned :class:`Recording` (streaming).
 
     Args:
         path: bare .mcap file or rosbag2 directory (mcap or sqlite3 storage).
-        robot: robot name / params YAML whose joint names the messages must carry (default UR).
+        robot: robot params (or name / params YAML) whose joint names the messages must carry
+            (default UR).
         require_current: fail when neither /motor_currents nor /joint_states effort is present
             (False: currents are zeros and ``meta['current_source'] == 'none'``).
         topics: remapping ``{default topic: topic in the bag}`` (e.g. a namespaced driver).
@@ -130,7 +133,7 @@ def read_bag(path: str | Path, robot: str | Path | None = None, *, require_curre
 LAG_CHUNKS = 16
 
 
-def read_bag_chunks(path: str | Path, robot: str | Path | None = None, *, chunk: int = 32768,
+def read_bag_chunks(path: str | Path, robot: RobotParams | str | Path | None = None, *, chunk: int = 32768,
                     require_current: bool = True, topics: Mapping[str, str] | None = None
                     ) -> Iterator[Recording]:
     """:func:`read_bag` in consecutive pieces of about ``chunk`` /joint_states samples, read as the

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Mapping, Sequence
 import numpy as np
 
 from delan_ros.data.recording import Recording, RecordingError
-from delan_ros.robot.params import KNOWN_ROBOTS
+from delan_ros.robot.params import KNOWN_ROBOTS, RobotParams, as_robot_params
 from delan_ros.robot.plausibility import (MIN_SAMPLES, ImplausibleRobotError, RobotMismatchError,
                                           better_fitting_robot, robot_name)
 
@@ -136,14 +136,15 @@ def _zyx(rot: np.ndarray) -> np.ndarray:
     return np.unwrap(rotation_to_zyx(np.moveaxis(rot, 0, -1)).T, axis=0)
 
 
-def dataset_from_recordings(recs: Sequence[Recording], *, robot: str | Path | None = None,
+def dataset_from_recordings(recs: Sequence[Recording], *, robot: RobotParams | str | Path | None = None,
                             resample_hz: float | None = None, cutoff_hz: float = DEFAULT_CUTOFF_HZ,
                             order: int = DEFAULT_ORDER, kinematics: bool = True) -> Dataset:
     """Concatenate recordings into a :class:`Dataset` (accelerations, optional resampling).
 
     Args:
         recs: recordings of one robot (each one trajectory).
-        robot: robot name / params YAML (default ``meta['robot']`` of the first, else ur10e).
+        robot: robot params (or a name / params YAML; default ``meta['robot']`` of the first, else
+            ur10e).
         resample_hz: uniform output rate [Hz] (None: keep the recorded samples).
         cutoff_hz, order: the velocity low-pass before differentiation.
         kinematics: fill tcp_pose / tcp_twist / pose_zyx (measured when every recording has them,
@@ -151,13 +152,14 @@ def dataset_from_recordings(recs: Sequence[Recording], *, robot: str | Path | No
     """
     if not recs:
         raise ValueError("no recordings")
-    robot_name = str(robot or recs[0].meta.get("robot") or "ur10e")
+    robot = robot or recs[0].meta.get("robot") or "ur10e"
+    robot_name = robot.name if isinstance(robot, RobotParams) else str(robot)
     measured = all(r.tcp_pose is not None and r.tcp_twist is not None for r in recs)
     model = None
     if kinematics and not measured:
-        from delan_ros.robot import load_robot
+        from delan_ros.robot.model import RobotModel
 
-        model = load_robot(robot_name)
+        model = RobotModel(as_robot_params(robot))
     parts: dict[str, list[np.ndarray]] = {k: [] for k in (
         "q", "qd", "qdd", "current", "wrench", "wrench_valid", "tcp_pose", "tcp_twist", "pose_zyx",
         "trajectory", "t")}
@@ -192,7 +194,8 @@ def dataset_from_recordings(recs: Sequence[Recording], *, robot: str | Path | No
             else:
                 if model is None:  # loaded above whenever kinematics are computed from the model
                     raise RuntimeError("model kinematics without a robot model")
-                pos, rot = model.pose_batch(sig["q"])
+                tool0 = model.pose_batch(sig["q"])
+                pos, rot = tool0.position, tool0.rotation
                 jac = model.jacobian_batch(sig["q"])
                 sig["tcp_twist"] = np.einsum("nij,nj->ni", jac, sig["qd"])
                 sig["tcp_pose"] = np.concatenate([pos, matrix_to_quaternion(rot)], axis=1)
@@ -220,7 +223,7 @@ def dataset_from_recordings(recs: Sequence[Recording], *, robot: str | Path | No
         filter={"cutoff_hz": cutoff_hz, "order": order})
 
 
-def load_recordings(paths: Sequence[str | Path], robot: str | Path,
+def load_recordings(paths: Sequence[str | Path], robot: RobotParams | str | Path,
                     topics: Mapping[str, str] | None = None,
                     frames: WrenchFrames | None = None) -> list[Recording]:
     """Recordings from bags (read_bag; ``topics``: its remapping; the wrench brought into tool0 by
@@ -242,7 +245,7 @@ def load_recordings(paths: Sequence[str | Path], robot: str | Path,
         else:
             rec = read_bag(path, robot, topics=topics)
         check_recording_robot(rec, robot, path)  # raises on another robot (recorded or fitted)
-        rec.meta.setdefault("robot", str(robot))
+        rec.meta.setdefault("robot", robot.name if isinstance(robot, RobotParams) else str(robot))
         rec, warning = wrench_in_tool0(rec, frames, topics=topics, robot=robot)
         if warning:
             log.warning("WARNING: %s", warning)
@@ -250,13 +253,15 @@ def load_recordings(paths: Sequence[str | Path], robot: str | Path,
     return recs
 
 
-def load_dataset(paths: Sequence[str | Path], robot: str | Path, *, resample_hz: float | None = None,
+def load_dataset(paths: Sequence[str | Path], robot: RobotParams | str | Path, *, resample_hz: float | None = None,
                  cutoff_hz: float = DEFAULT_CUTOFF_HZ, order: int = DEFAULT_ORDER,
                  kinematics: bool = True, topics: Mapping[str, str] | None = None,
                  frames: WrenchFrames | None = None) -> Dataset:
-    """:func:`dataset_from_recordings` of bags or CSV logs (one trajectory per path)."""
+    """:func:`dataset_from_recordings` of bags or CSV logs (one trajectory per path); ``robot``: its
+    params (resolved at the edge; a name or params YAML is loaded here, once for all paths)."""
     if isinstance(paths, (str, Path)):
         paths = [paths]
+    robot = as_robot_params(robot)
     return dataset_from_recordings(load_recordings(paths, robot, topics, frames), robot=robot,
                                    resample_hz=resample_hz, cutoff_hz=cutoff_hz, order=order,
                                    kinematics=kinematics)
@@ -319,7 +324,7 @@ def standard_split(name: str, root: str | Path) -> list[Path]:
     return files
 
 
-def check_recording_robot(rec: Any, robot: str | Path, source: str | Path = "") -> None:
+def check_recording_robot(rec: Any, robot: RobotParams | str | Path, source: str | Path = "") -> None:
     """Refuse a recording of another robot type: recorded in the bag, or (for a bag that does not
     record its type) the one its currents clearly fit
     (:func:`~delan_ros.robot.plausibility.better_fitting_robot`).

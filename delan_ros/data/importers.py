@@ -366,7 +366,8 @@ def _tcp_offset(value: TcpOffset, params: RobotParams, q: np.ndarray, p_tcp: np.
             raise ValueError(f"tcp_offset must be 3 or 6 numbers or 'auto', got {value!r}")
         from delan_ros.robot import load_robot
 
-        p_fk, rot_fk = load_robot(params).pose_batch(q)
+        flange = load_robot(params).pose_batch(q)
+        p_fk, rot_fk = flange.position, flange.rotation
         offset = estimate_tcp_offset(p_fk, rot_fk, p_tcp, rot_tcp)
         spread = float(np.abs(np.einsum("nji,nj->ni", rot_fk, p_tcp - p_fk) - offset[:3]).max())
         if spread > AUTO_TCP_SPREAD_M:

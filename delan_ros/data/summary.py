@@ -12,6 +12,7 @@ import numpy as np
 from delan_ros import topics as T
 from delan_ros.data import cdr
 from delan_ros.data.recording import Recording, RecordingError
+from delan_ros.robot.params import RobotParams
 
 
 def summarize_recording(rec: Recording) -> str:
@@ -169,7 +170,7 @@ def outputs_summary(series: dict[str, _Series]) -> list[str]:
     return (["estimator outputs:"] + ["  " + line for line in lines]) if lines else []
 
 
-def summarize_bag(path: str | Path, robot: str | Path | None = None) -> str:
+def summarize_bag(path: str | Path, robot: RobotParams | str | Path | None = None) -> str:
     """``delan info``: the topic table, the recording's summary (when the bag has /joint_states)
     and the estimator-output summary (when it has any of the /delan/* outputs)."""
     from delan_ros.data.bagreader import read_bag, read_bag_metadata

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from delan_ros.estimation.contact_test import ContactTest
+from delan_ros.robot.params import RobotParams
 from delan_ros.estimation.uncertainty import (
     REGIMES,
     STATISTICS,
@@ -96,7 +97,7 @@ def write_spread(model_path: str | Path, spread: SpreadModel, out: str | Path | 
     return dst
 
 
-def calibrate(model_path: str | Path, bags: Iterable[str | Path], robot: str | None = None,
+def calibrate(model_path: str | Path, bags: Iterable[str | Path], robot: RobotParams | str | None = None,
               out: str | Path | None = None, config: Any = None,
               settings: StateSettings | None = None, topics: dict[str, str] | None = None
               ) -> tuple[Path, SpreadModel]:
@@ -123,7 +124,7 @@ def _read(path: str | Path, robot: str, topics: dict[str, str] | None = None) ->
     return read_bag(path, robot=robot, topics=topics, extras=False, kinematics=False)
 
 
-def calibrate_after_training(out: Path, bags: Sequence[str | Path], robot: str,
+def calibrate_after_training(out: Path, bags: Sequence[str | Path], robot: RobotParams | str,
                              topics: dict[str, str] | None, external_forces: bool) -> str:
     """`delan train`'s last step: :func:`calibrate` on the training data (contact-free by
     assumption; not when it has F/T forces in it); the line the command prints, a failure included."""

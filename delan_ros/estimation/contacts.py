@@ -84,7 +84,7 @@ def synthesize(robot: RobotModel, duration_s: float, *, rate_hz: float = 500.0, 
             force += shape[:, None] * (force_n * d)
             contacts.append(Contact(int(stamps[0] + t0 * 1e9), int(stamps[0] + (t0 + contact_s) * 1e9),
                                     force_n * d))
-    _, rot = robot.pose_batch(q)
+    rot = robot.pose_batch(q).rotation
     wrench = np.zeros((n, 6))
     wrench[:, :3] = np.einsum("nji,nj->ni", rot, force)  # R^T f: base -> tool0
     tau = robot.rnea_batch(q, qd, qdd, wrench)
@@ -210,7 +210,7 @@ def add_push(robot: RobotModel, q: np.ndarray, current: np.ndarray, force_base: 
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Measured currents with a force at tool0 added (-J^T F / gain: the torque the push takes off
     the motors), the tool0 wrench (N, 6) and J^T F (N, 6)."""
-    _, rot = robot.pose_batch(q)
+    rot = robot.pose_batch(q).rotation
     wrench = np.zeros((q.shape[0], 6))
     wrench[:, :3] = np.einsum("nji,nj->ni", rot, force_base)  # R^T f: base -> tool0
     tau = robot.wrench_torque_batch(q, wrench)

@@ -32,7 +32,7 @@ from delan_ros.models.nominal import NominalModel, nominal_terms
 from delan_ros.models.registry import MODELS
 from delan_ros.models.trained import TrainedModel
 from delan_ros.models.zoo import ModelConfig, Normalisation, ZooModel
-from delan_ros.robot import load_robot
+from delan_ros.robot.model import RobotModel
 
 log = logging.getLogger(__name__)
 
@@ -148,8 +148,10 @@ class NaiveAutogradMKF:
             return (tau / net.drive_gain(torch, P)).numpy()
 
 
-def inference_report(models: Sequence[str] | None, robot: str, min_seconds: float) -> dict[str, Any]:
-    """Inference us/sample at batch 1 and 1000 of ``models`` (default: all) and the baselines.
+def inference_report(models: Sequence[str] | None, robot_model: RobotModel,
+                     min_seconds: float) -> dict[str, Any]:
+    """Inference us/sample at batch 1 and 1000 of ``models`` (default: all) and the baselines, on
+    ``robot_model`` (the robot resolved by the caller).
 
     Returns:
         ``{"inference": {name: {"batch1_us", "batch1000_us", ...}}, "baselines": [...],
@@ -157,7 +159,6 @@ def inference_report(models: Sequence[str] | None, robot: str, min_seconds: floa
     """
     from delan_ros.models.nominal_batch import BatchNominal
 
-    robot_model = load_robot(robot)
     names = list(models) if models else list(MODELS)
     report: dict[str, Any] = {"inference": {}, "training": {}, "threads": 1,
                               "device": f"CPU ({os.cpu_count()} cores visible), numpy inference",
@@ -182,7 +183,8 @@ def inference_report(models: Sequence[str] | None, robot: str, min_seconds: floa
     for name in ("delan-mkf", "delan-mjf"):  # the same heads without the Pinocchio prior calls
         if name in names:
             net = make_model(name, robot_model, ModelConfig(prior="init", kin_prior="pretrain"))
-            model = TrainedModel(net, robot=robot_model.name, joint_names=robot_model.joint_names)
+            model = TrainedModel(net, robot=robot_model.name, joint_names=robot_model.joint_names,
+                                 robot_model=robot_model)
             report["inference"][f"{name}[network-only]"] = timing_row(model.predict, batches, min_seconds)
     naive = NaiveAutogradMKF(make_model("delan-mkf", robot_model), robot_model)
     nominal = NominalModel(robot_model)

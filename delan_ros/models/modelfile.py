@@ -134,4 +134,6 @@ def load_checkpoint_model(path: str | Path, robot: RobotParams | str | Path | No
     robot_model = None
     if raw.get("robot_raw"):  # the nominal model the file was trained with, not today's params file
         robot_model = RobotModel(params_from_dict(raw["robot_raw"]))
+    elif net.uses_nominal:  # an older file: the given params, else the file's robot type, loaded here
+        robot_model = RobotModel(robot if isinstance(robot, RobotParams) else load_robot_params(raw["robot"]))
     return TrainedModel(net, robot=raw["robot"], joint_names=names, meta=meta, robot_model=robot_model)

@@ -20,7 +20,7 @@ from delan_ros.models.motor import motor_friction, play_operator, presliding_sta
 from delan_ros.models.networks import cache_positive
 from delan_ros.models.terms.friction_memory import STATE_KEY
 from delan_ros.models.zoo import ZooModel
-from delan_ros.robot.model import RobotModel, load_robot
+from delan_ros.robot.model import RobotModel
 
 
 class TrainedModel:
@@ -29,8 +29,8 @@ class TrainedModel:
     def __init__(self, net: ZooModel, *, robot: str, joint_names: tuple[str, ...],
                  meta: dict[str, Any] | None = None, robot_model: RobotModel | None = None) -> None:
         self.net = net.eval()
-        if robot_model is None and net.uses_nominal:
-            robot_model = load_robot(robot)
+        if robot_model is None and net.uses_nominal:  # the robot is resolved where the model is made
+            raise ValueError(f"{net.spec.name} needs its nominal robot model (robot_model=)")
         self.robot_model = robot_model  # the nominal model (saved in the model file)
         self.name = net.spec.name
         self.spec = net.spec

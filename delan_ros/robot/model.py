@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from delan_ros.robot.params import RobotParams, load_robot_params
+from delan_ros.robot.params import RobotParams, as_robot_params
 
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
@@ -85,7 +85,8 @@ def build_pinocchio_model(params: RobotParams) -> tuple[pin.Model, int]:
 
 @dataclass(frozen=True)
 class Placement:
-    """A frame's placement in the base frame: ``position`` (3,) [m], ``rotation`` (3, 3)."""
+    """A frame's placement in the base frame: ``position`` (3,) [m], ``rotation`` (3, 3); one per
+    sample for a batch (:meth:`RobotModel.pose_batch`: (N, 3), (N, 3, 3))."""
 
     position: np.ndarray
     rotation: np.ndarray
@@ -180,21 +181,20 @@ class RobotModel:
             raise ValueError(f"expected {self.dof} joint values, got shape {q.shape}")
         return q
 
-    def fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """tool0 position (3,) [m] and rotation (3, 3) in the base frame."""
+    def fk(self, q: np.ndarray) -> Placement:
+        """tool0's :class:`Placement` in the base frame at ``q``: position (3,) [m], rotation (3, 3)."""
         pin.framesForwardKinematics(self.model, self.data, self._q(q))
         oMf = self.data.oMf[self.tool0_id]
-        return oMf.translation.copy(), oMf.rotation.copy()
+        return Placement(oMf.translation.copy(), oMf.rotation.copy())
 
     def tool0_placement(self, q: np.ndarray) -> Placement:
-        """tool0's :class:`Placement` in the base frame at ``q``."""
-        pos, rot = self.fk(q)
-        return Placement(pos, rot)
+        """tool0's :class:`Placement` in the base frame at ``q`` (:meth:`fk`)."""
+        return self.fk(q)
 
     def pose_zyx(self, q: np.ndarray) -> np.ndarray:
         """The paper's x = [p (3), ZYX Euler roll, pitch, yaw (3)]."""
-        pos, rot = self.fk(q)
-        return np.concatenate([pos, rotation_to_zyx(rot)])
+        tool0 = self.fk(q)
+        return np.concatenate([tool0.position, rotation_to_zyx(tool0.rotation)])
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric Jacobian (6, 6) of tool0 in the base frame: rows [v of tool0 origin, omega]."""
@@ -221,8 +221,7 @@ class RobotModel:
     def wrench_torque(self, q: np.ndarray, wrench_tool0: np.ndarray) -> np.ndarray:
         """J(q)^T F_base: joint torque produced by an environment wrench given in tool0 [N, N m]."""
         wrench = np.asarray(wrench_tool0, dtype=float).reshape(6)
-        pos, rot = self.fk(q)
-        del pos
+        rot = self.fk(q).rotation
         f_base = np.concatenate([rot @ wrench[:3], rot @ wrench[3:]])
         return self.jacobian(q).T @ f_base
 
@@ -292,8 +291,9 @@ class RobotModel:
             out[k] = pin.crba(self.model, self.data, q[k])
         return out
 
-    def pose_batch(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """tool0 positions (N, 3) and rotations (N, 3, 3)."""
+    def pose_batch(self, q: np.ndarray) -> Placement:
+        """tool0's placements at ``q`` (N, dof): a :class:`Placement` of positions (N, 3) and
+        rotations (N, 3, 3)."""
         q = np.ascontiguousarray(q, dtype=float)
         pos = np.empty((q.shape[0], 3))
         rot = np.empty((q.shape[0], 3, 3))
@@ -301,7 +301,7 @@ class RobotModel:
             pin.framesForwardKinematics(self.model, self.data, q[k])
             oMf = self.data.oMf[self.tool0_id]
             pos[k], rot[k] = oMf.translation, oMf.rotation
-        return pos, rot
+        return Placement(pos, rot)
 
     def jacobian_batch(self, q: np.ndarray) -> np.ndarray:
         """Base-frame geometric Jacobians (N, 6, 6)."""
@@ -315,5 +315,4 @@ class RobotModel:
 
 def load_robot(robot: str | Path | RobotParams) -> RobotModel:
     """A :class:`RobotModel` for a robot type (``KNOWN_ROBOTS``), a params YAML path or params."""
-    params = robot if isinstance(robot, RobotParams) else load_robot_params(robot)
-    return RobotModel(params)
+    return RobotModel(as_robot_params(robot))

@@ -118,5 +118,11 @@ def load_robot_params(robot: str | Path) -> RobotParams:
                          f"({type(error).__name__}: {error})") from None
 
 
+def as_robot_params(robot: RobotParams | str | Path) -> RobotParams:
+    """``robot`` as params: a value (resolved once at the edge, the CLI) passes through; a robot type
+    or params YAML is loaded (:func:`load_robot_params`) for callers that still hand down a name."""
+    return robot if isinstance(robot, RobotParams) else load_robot_params(robot)
+
+
 def _one_line(error: BaseException) -> str:
     return " ".join(str(error).split())

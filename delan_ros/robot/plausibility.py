@@ -18,7 +18,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from delan_ros.robot.params import KNOWN_ROBOTS, load_robot_params
+from delan_ros.robot.params import KNOWN_ROBOTS, RobotParams, load_robot_params
 
 SLOW_SPEED = 0.05  # [rad/s] every joint slower than this: currents are mostly gravity
 MIN_SAMPLES = 20
@@ -182,7 +182,9 @@ def better_fitting_robot(q: np.ndarray, qd: np.ndarray, current: np.ndarray, sta
                      f"{own.error:.0%} (the bag does not record its robot)")
 
 
-def robot_name(robot: str | Path) -> str:
-    """The type name of a robot argument (a name, or a params YAML's ``name``)."""
+def robot_name(robot: RobotParams | str | Path) -> str:
+    """The type name of a robot argument (its params, a name, or a params YAML's ``name``)."""
+    if isinstance(robot, RobotParams):
+        return robot.name
     text = str(robot)
     return text if text in KNOWN_ROBOTS else load_robot_params(robot).name

@@ -356,9 +356,10 @@ class RtdeBridge:
         model = self._model
         if model is None:
             return
-        pos, rot = model.fk(sample.q)
+        flange = model.fk(sample.q)
         pose6 = np.asarray(sample.raw["actual_TCP_pose"], dtype=float)
-        estimate = frames.estimate_tcp_offset(pos, rot, pose6[:3], frames.rotvec_to_matrix(pose6[3:]))
+        estimate = frames.estimate_tcp_offset(flange.position, flange.rotation, pose6[:3],
+                                              frames.rotvec_to_matrix(pose6[3:]))
         configured = np.zeros(6) if self.tcp_offset is None else self.tcp_offset
         if (np.linalg.norm(estimate[:3] - configured[:3]) > 0.01
                 or np.linalg.norm(estimate[3:] - configured[3:]) > 0.02):

@@ -157,10 +157,10 @@ class StreamSource:
         push = np.sin(np.pi * t / duration) ** 2  # 0 -> 1 -> 0 over one period
         wrench = np.outer(push, [5.0, -3.0, 8.0, 0.4, -0.2, 0.1])
         current = model.current(model.rnea_batch(q, qd, qdd, wrench))
-        pos, rot = model.pose_batch(q)
+        tool0 = model.pose_batch(q)
         from scipy.spatial.transform import Rotation
 
-        pose7 = np.hstack([pos, Rotation.from_matrix(rot).as_quat()])
+        pose7 = np.hstack([tool0.position, Rotation.from_matrix(tool0.rotation).as_quat()])
         twist = np.einsum("nij,nj->ni", model.jacobian_batch(q), qd)
         temps = 30.0 + np.outer(t / duration, [1.0, 1.5, 1.2, 0.5, 0.4, 0.3])
         rec = Recording(stamps=np.round(t * 1e9).astype(np.int64), q=q, qd=qd, current=current,

@@ -161,8 +161,7 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
         """(commanded current, torque the model meant, wrench in tool0) at half-step index h."""
         wrench = np.zeros(6)
         if forces is not None:
-            _, rot = plant.fk(q)
-            wrench[:3] = rot.T @ forces[h]
+            wrench[:3] = plant.fk(q).rotation.T @ forces[h]
         u = des_qdd[h] + kp_ * (des_q[h] - q) + kv_ * (des_qd[h] - qd)
         current = ff_current(q, qd, u, wrench if (pass_wrench and disturbance is not None) else None)
         return current, current * (ff_gain if ff_gain is not None else gain_true), wrench

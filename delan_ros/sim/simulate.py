@@ -109,7 +109,8 @@ def arm_recording(robot: RobotModel, t: np.ndarray, q: np.ndarray, qd: np.ndarra
     wrench of ``force_base`` (N, 3) [N] on the flange if given, then sensor noise drawn from ``rng``.
     """
     stamps = START_NS + np.round(t * 1e9).astype(np.int64)
-    pos, rot = robot.pose_batch(q)
+    tool0 = robot.pose_batch(q)
+    pos, rot = tool0.position, tool0.rotation
     wrench = wrench_tool0(force_base, rot) if force_base is not None else None
     response = motor_response(robot, q, qd, qdd, effects, wrench=wrench, stamps=stamps)
     current, tau = response.current, response.tau
@@ -182,7 +183,7 @@ def bag_name(robot: str, scenario: str, index: int, fmt: str) -> str:
 
 
 def simulate(config: SimConfig, out_dir: str | Path, *, fmt: str = "mcap",
-             progress: bool = False, compress: bool = False) -> list[Path]:
+             progress: bool = False, compress: bool = False, robot: RobotModel | None = None) -> list[Path]:
     """Write the run's bags and ``truth.json`` into ``out_dir``; return the bag paths.
 
     Args:
@@ -191,12 +192,13 @@ def simulate(config: SimConfig, out_dir: str | Path, *, fmt: str = "mcap",
         fmt: ``mcap`` (bare .mcap files), ``rosbag2-mcap`` or ``rosbag2-sqlite3`` (directories).
         progress: show a tqdm progress bar (stderr).
         compress: zstd-compress the MCAP chunks (about 3x smaller).
+        robot: the model of ``config.robot`` (resolved at the edge; None: loaded here).
     """
     from delan_ros.data.bags import write_recording
 
     if fmt not in FORMATS:
         raise ValueError(f"unknown bag format '{fmt}': expected one of {', '.join(FORMATS)}")
-    sim = Simulator(config)
+    sim = Simulator(config, robot)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     storage = "sqlite3" if fmt == "rosbag2-sqlite3" else "mcap"

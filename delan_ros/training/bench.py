@@ -62,9 +62,9 @@ def run_bench(models: Sequence[str] | None = None, robot: str = "ur10e", *,
     keep_heap_memory()  # as in the estimator node (an explicit opt-in of the program)
     names = list(models) if models else list(MODELS)
     with one_thread() as pools:
-        report = inference_report(names, robot, min_seconds)
+        robot_model = load_robot(robot)  # once, for the inference and the training rows
+        report = inference_report(names, robot_model, min_seconds)
         if training:
-            robot_model = load_robot(robot)
             for name in TRAINING_MODELS:
                 if name in names:
                     report["training"][name] = {"samples_per_s": training_throughput(name, robot_model)}

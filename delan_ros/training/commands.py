@@ -8,6 +8,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from delan_ros.robot.params import RobotParams
 from delan_ros.training.config import TrainConfig
 from delan_ros.training.excitation import check_excitation
 from delan_ros.training.evaluation import (EvalResult, current_metrics, markdown_table,
@@ -16,20 +17,21 @@ from delan_ros.training.evaluation import (EvalResult, current_metrics, markdown
 log = logging.getLogger(__name__)
 
 
-def train_from_files(bags: Sequence[Path], robot: str, out: Path, config: TrainConfig, *,
+def train_from_files(bags: Sequence[Path], robot: RobotParams, out: Path, config: TrainConfig, *,
                      resample_hz: float | None = None, topics: dict[str, str] | None = None,
                      frames: Any = None) -> tuple[Any, str]:
     """Load bags / CSV logs, train, save the model file; returns (TrainResult, summary text).
-    ``topics`` / ``frames``: the bags' input topics and wrench frames (:func:`evaluate_files`)."""
+    ``robot``: its params, resolved once at the edge (the CLI); ``topics`` / ``frames``: the bags'
+    input topics and wrench frames (:func:`evaluate_files`)."""
     from delan_ros.data.datasets import load_dataset
     from delan_ros.data.outputs import check_writable
-    from delan_ros.robot import load_robot
     from delan_ros.models.modelfile import save_model
+    from delan_ros.robot.model import RobotModel
     from delan_ros.training.trainer import train_model
 
     check_writable(out)  # before minutes of training
-    robot_model = load_robot(robot)
-    ds = load_dataset(list(bags), robot_model.name, resample_hz=resample_hz, topics=topics,
+    robot_model = RobotModel(robot)
+    ds = load_dataset(list(bags), robot, resample_hz=resample_hz, topics=topics,
                       frames=frames)
     warning = check_excitation(ds.q, ds.qd, robot_model.joint_names)  # raises on a still arm
     if warning:
@@ -69,10 +71,11 @@ def stop_text(stop: dict[str, Any]) -> str:
 
 
 def evaluate_files(model_path: Path, bags: Sequence[Path], report: Path, *,
-                   plots: Path | None = None, robot: str | None = None,
+                   plots: Path | None = None, robot: RobotParams | None = None,
                    topics: dict[str, str] | None = None, frames: Any = None
                    ) -> tuple[EvalResult, str]:
     """Evaluate a model file (or an overlay) on bags / CSV logs; writes the report JSON (and plots).
+    ``robot``: the expected robot's params (resolved once at the edge; None: the model's);
     ``topics``: the bags' input topics (:func:`delan_ros.data.topic_map.topic_map`); ``frames``:
     how their wrench frame_id is read (:func:`delan_ros.data.bag_wrench.wrench_in_tool0`)."""
     from delan_ros.data.datasets import load_dataset
@@ -82,7 +85,7 @@ def evaluate_files(model_path: Path, bags: Sequence[Path], report: Path, *,
     check_writable(report)
     check_writable(plots, folder=True)
     model = load_model(model_path, robot=robot)
-    ds = load_dataset(list(bags), model.robot, topics=topics, frames=frames)
+    ds = load_dataset(list(bags), robot if robot is not None else model.robot, topics=topics, frames=frames)
     pred = predict_dataset(model, ds)
     result = current_metrics(ds.current, pred, ds.qd)
     per_bag = {}

@@ -138,7 +138,8 @@ def fit_nominal_prior(net: ZooModel, robot: RobotModel, q_data: np.ndarray, step
     target = {"q": torch.as_tensor(qs), "H": torch.as_tensor(H), "g": torch.as_tensor(g)}
     kin = kinematics and spec.external != "none"
     if kin:
-        pos, rot = robot.pose_batch(qs)
+        tool0 = robot.pose_batch(qs)
+        pos, rot = tool0.position, tool0.rotation
         jac = robot.jacobian_batch(qs)
         local = np.concatenate([rot.swapaxes(1, 2) @ jac[:, :3], rot.swapaxes(1, 2) @ jac[:, 3:]], 1)
         target.update(p=torch.as_tensor(pos), R=torch.as_tensor(rot), J=torch.as_tensor(local))

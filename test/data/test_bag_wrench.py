@@ -74,7 +74,8 @@ def _write(path, run, wrench=None, frame="tool0", prefix="", pose_topic=None, ro
             if wrench is not None:
                 bag.write_wrench(T.WRENCH, s, wrench[k], frame_id=frame)
             if pose_topic is not None:  # the driver's TCP pose in base
-                pos, rot = robot.fk(q[k])
+                tool0 = robot.fk(q[k])
+                pos, rot = tool0.position, tool0.rotation
                 quat = pin.Quaternion(rot @ TCP_R).coeffs()  # x, y, z, w
                 bag.write_pose(pose_topic, s, np.concatenate([pos + rot @ TCP_P, quat]))
     return path

@@ -67,7 +67,8 @@ def test_model_kinematics_when_not_measured() -> None:
     ds = dataset_from_recordings([rec])
     robot = load_robot("ur10e")
     k = 37
-    pos, rot = robot.fk(rec.q[k])
+    tool0 = robot.fk(rec.q[k])
+    pos, rot = tool0.position, tool0.rotation
     assert np.allclose(ds.tcp_twist[k], robot.jacobian(rec.q[k]) @ rec.qd[k])
     assert np.allclose(ds.pose_zyx[k, :3], pos) and np.allclose(ds.tcp_pose[k, :3], pos)
     roll, pitch, yaw = ds.pose_zyx[k, 3:]

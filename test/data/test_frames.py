@@ -48,7 +48,8 @@ def test_tcp_offset_estimate_averages_rotations_across_the_half_turn() -> None:
     rng = np.random.default_rng(3)
     offset = np.array([0.01, -0.02, 0.17, 0.0, 0.0, np.pi])
     q = rng.uniform(-2, 2, (40, 6))
-    p0, r0 = robot.pose_batch(q)
+    tool0 = robot.pose_batch(q)
+    p0, r0 = tool0.position, tool0.rotation
     wobble = rotvec_to_matrix(rng.normal(scale=1e-3, size=(40, 3)))  # sensor noise on the TCP pose
     r_tcp = r0 @ rotvec_to_matrix(offset[3:]) @ wobble
     p_tcp = p0 + r0 @ offset[:3] + rng.normal(scale=1e-4, size=(40, 3))
@@ -67,7 +68,7 @@ def test_wrench_frames_are_inverse_and_torque_invariant() -> None:
     rng = np.random.default_rng(1)
     for _ in range(5):
         q = rng.uniform(-2, 2, 6)
-        _, rot = robot.fk(q)
+        rot = robot.fk(q).rotation
         f_base = rng.normal(size=6) * 20
         f_tool = wrench_base_to_tool0(f_base, rot)
         assert np.allclose(wrench_tool0_to_base(f_tool, rot), f_base)

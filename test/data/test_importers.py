@@ -222,7 +222,8 @@ def _offset_csv(path: Path, offset: np.ndarray, n: int = 60, wobble: float = 0.0
     t = 0.002 * np.arange(n)
     q = np.array([0.3, -1.2, 1.1, -1.5, -1.4, 0.2]) + 0.2 * np.sin(2 * t[:, None] + np.arange(6))
     qd = 0.4 * np.cos(2 * t[:, None] + np.arange(6))
-    p0, r0 = robot.pose_batch(q)
+    tool0 = robot.pose_batch(q)
+    p0, r0 = tool0.position, tool0.rotation
     r_off = rotvec_to_matrix(offset[3:])
     p_tcp = p0 + r0 @ offset[:3]
     r_tcp = r0 @ r_off @ rotvec_to_matrix(np.outer(wobble * (-1.0) ** np.arange(n), [0, 0, 1]))

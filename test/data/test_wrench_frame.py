@@ -53,7 +53,8 @@ def test_tcp_offset_from_the_driver_pose_and_flange_fk() -> None:
     pin.framesForwardKinematics(model, data, q)
     pose = data.oMf[tcp]
     quat = pin.Quaternion(pose.rotation).coeffs()  # x, y, z, w
-    p0, r0 = robot.fk(q)
+    tool0 = robot.fk(q)
+    p0, r0 = tool0.position, tool0.rotation
     np.testing.assert_allclose(tcp_offset_from_pose(p0, r0, pose.translation, quat), OFFSET,
                                atol=1e-9)
 

@@ -52,7 +52,7 @@ def untrained(name: str, robot) -> TrainedModel:
     p = robot.params
     net = ZooModel(name, ModelConfig(hidden=(16, 16), kin_hidden=(16, 16)), gear_ratio=p.gear_ratio,
                    drive_gain=p.drive_gain, max_torque=p.max_torque, norm=Normalisation())
-    return TrainedModel(net, robot="ur10e", joint_names=p.joint_names)
+    return TrainedModel(net, robot="ur10e", joint_names=p.joint_names, robot_model=robot)
 
 
 @pytest.mark.parametrize("name", ["delan-mkf", "delan-mjf"])

@@ -50,7 +50,8 @@ def nominal_dataset(robot: RobotModel, n_traj: int, *, seconds: float = 6.0, rat
             level = np.where(qd * rb >= 0, COULOMB, 0.6 * COULOMB)  # T_dir, T_rev
             tau = tau + level * np.tanh(qd / 0.02)
         cur = robot.current(tau) + rng.normal(0, noise, tau.shape) if noise else robot.current(tau)
-        pos, rot = robot.pose_batch(q)
+        tool0 = robot.pose_batch(q)
+        pos, rot = tool0.position, tool0.rotation
         quat = np.array([_quat(r) for r in rot])
         parts["q"].append(q); parts["qd"].append(qd); parts["qdd"].append(qdd); parts["i"].append(cur)
         parts["w"].append(w); parts["pose"].append(np.concatenate([pos, quat], 1))

@@ -69,7 +69,8 @@ def ptp_dataset(robot, n_traj: int, seed: int, seconds: float = 12.0, rate: floa
                 qdd[:, j] += amp * a / dur ** 2 * inside
                 t0 += dur + rng.uniform(0.3, 2.0)
         tau = robot.rnea_batch(q, qd, qdd) + VISCOUS * qd + dahl_friction(q, DAHL_C, DAHL_X0)
-        pos, rot = robot.pose_batch(q)
+        tool0 = robot.pose_batch(q)
+        pos, rot = tool0.position, tool0.rotation
         parts["q"].append(q); parts["qd"].append(qd); parts["qdd"].append(qdd)
         parts["i"].append(robot.current(tau))
         parts["pose"].append(np.concatenate([pos, np.array([_quat(r) for r in rot])], 1))

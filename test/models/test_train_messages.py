@@ -10,6 +10,7 @@ import pytest
 
 from delan_ros.cli import main
 from delan_ros.models.zoo import ModelConfig
+from delan_ros.robot.params import load_robot_params
 from delan_ros.training.commands import train_from_files
 from delan_ros.training.config import TrainConfig
 
@@ -27,7 +28,7 @@ def bag(tmp_path_factory) -> Path:
 def _train(bag: Path, tmp_path: Path, **config) -> tuple[dict, str]:
     cfg = TrainConfig(model="ffnn", batch_size=64, prior_steps=10, progress=False,
                       model_config=SMALL, **config)
-    result, text = train_from_files([bag], "ur5e", tmp_path / "m.pt", cfg)
+    result, text = train_from_files([bag], load_robot_params("ur5e"), tmp_path / "m.pt", cfg)
     return result.metrics, text
 
 

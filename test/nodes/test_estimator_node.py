@@ -161,7 +161,7 @@ def ur5_model(tmp_path_factory):
     bag = folder / "ur5.mcap"
     write_recording(bag, Recording(stamps=d.stamps, q=d.q, qd=d.qd, current=d.current))
     out = folder / "ur5_ffnn.pt"
-    train_from_files([bag], "ur5", out, TrainConfig(model="ffnn", epochs=1, progress=False))
+    train_from_files([bag], load_robot("ur5").params, out, TrainConfig(model="ffnn", epochs=1, progress=False))
     return out
 
 

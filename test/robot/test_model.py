@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from delan_ros.robot import load_robot, load_robot_params
-from delan_ros.robot.model import rotation_to_zyx
+from delan_ros.robot.model import Placement, rotation_to_zyx
 
 ROBOTS = ["ur10e", "ur5"]
 
@@ -28,7 +28,8 @@ def test_golden_values(shared_dir, robot):
     assert len(cases) >= 8
     for case in cases:
         q, qd, qdd = (np.array(case[k]) for k in ("q", "qd", "qdd"))
-        pos, rot = model.fk(q)
+        tool0 = model.fk(q)
+        pos, rot = tool0.position, tool0.rotation
         tau = model.rnea(q, qd, qdd)
         got = {"tool0_position": pos, "tool0_rotation": rot, "jacobian": model.jacobian(q),
                "mass_matrix": model.mass_matrix(q), "gravity": model.gravity(q), "tau": tau,
@@ -67,12 +68,29 @@ def test_jacobian_matches_finite_differences(robot):
     rng = np.random.default_rng(4)
     q, qd = rng.uniform(-2, 2, (2, 6))
     h = 1e-6
-    p0, r0 = model.fk(q)
-    p1, r1 = model.fk(q + h * qd)
+    tool0 = model.fk(q)
+    p0, r0 = tool0.position, tool0.rotation
+    tool0 = model.fk(q + h * qd)
+    p1, r1 = tool0.position, tool0.rotation
     v = (p1 - p0) / h
     skew = (r1 - r0) / h @ r0.T
     w = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
     np.testing.assert_allclose(model.jacobian(q) @ qd, np.concatenate([v, w]), atol=1e-4)
+
+
+def test_fk_and_pose_batch_return_named_placements():
+    """fk and pose_batch hand back a Placement (position, rotation), not a tuple; the batch is
+    sample for sample the single-pose FK."""
+    model = load_robot("ur10e")
+    q = np.random.default_rng(7).uniform(-2, 2, (3, 6))
+    one, batch = model.fk(q[1]), model.pose_batch(q)
+    assert isinstance(one, Placement) and isinstance(batch, Placement)
+    assert one.position.shape == (3,) and one.rotation.shape == (3, 3)
+    assert batch.position.shape == (3, 3) and batch.rotation.shape == (3, 3, 3)
+    np.testing.assert_allclose(batch.position[1], one.position, atol=1e-12)
+    np.testing.assert_allclose(batch.rotation[1], one.rotation, atol=1e-12)
+    np.testing.assert_allclose(one.rotation @ one.rotation.T, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(model.pose_zyx(q[1])[:3], one.position, atol=1e-12)
 
 
 def test_zyx_euler_roundtrip():
@@ -91,7 +109,7 @@ def test_payload_equals_point_mass_wrench():
     q = np.array([0.3, -1.2, 1.4, -0.7, 1.1, 0.4])
     mass, com = 2.5, np.array([0.01, -0.02, 0.05])
     base = model.gravity(q)
-    _, rot = model.fk(q)
+    rot = model.fk(q).rotation
     weight_base = mass * model.gravity_vector
     force_tool0 = rot.T @ weight_base
     wrench = np.concatenate([force_tool0, np.cross(com, force_tool0)])

@@ -126,7 +126,8 @@ def test_fk_matches_the_descriptions_kinematics(robot):
     model = load_robot(robot)
     rng = np.random.default_rng(5)
     for q in rng.uniform(-np.pi, np.pi, (6, 6)):
-        pos, rot = model.fk(q)
+        tool0 = model.fk(q)
+        pos, rot = tool0.position, tool0.rotation
         ref = urdf_tool0(robot, q)
         np.testing.assert_allclose(pos, ref[:3, 3], atol=1e-9)
         np.testing.assert_allclose(rot, ref[:3, :3], atol=1e-8)

@@ -13,7 +13,8 @@ def _tool0_states(n: int = 20, seed: int = 1):
     rng = np.random.default_rng(seed)
     q = rng.uniform(-2, 2, (n, 6))
     qd = rng.uniform(-1, 1, (n, 6))
-    pos, rot = robot.pose_batch(q)
+    tool0 = robot.pose_batch(q)
+    pos, rot = tool0.position, tool0.rotation
     from scipy.spatial.transform import Rotation
 
     pose7 = np.hstack([pos, Rotation.from_matrix(rot).as_quat()])

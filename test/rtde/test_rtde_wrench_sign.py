@@ -58,7 +58,8 @@ def test_contact_currents_follow_minus_jt_f(shared_dir: Path) -> None:
             continue  # freedrive: target current = measured current
         used += 1
         robot = arm.with_payload(float(d["payload"][0]), d["payload_cog"][0])
-        pos, rot = robot.pose_batch(q)
+        tool0 = robot.pose_batch(q)
+        pos, rot = tool0.position, tool0.rotation
         tcp_rot = Rotation.from_rotvec(pose[:, 3:]).as_matrix()
         offset = np.r_[np.median(np.einsum("nji,nj->ni", rot, pose[:, :3] - pos), axis=0),
                        Rotation.from_matrix(np.einsum("nji,njk->nik", rot, tcp_rot)).mean().as_rotvec()]

@@ -31,7 +31,7 @@ def test_ideal_currents_through_the_bag(tmp_path):
     tau = np.stack([pin.rnea(robot.model, data, rec.q[k], rec.qd[k], qdd[k]) for k in range(len(rec))])
     np.testing.assert_array_equal(rec.current, tau / robot.params.drive_gain)
     assert rec.wrench is None
-    pos = np.stack([robot.fk(q)[0] for q in rec.q])
+    pos = np.stack([robot.fk(q).position for q in rec.q])
     np.testing.assert_allclose(rec.tcp_pose[:, :3], pos, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(rec.tcp_pose[:, 3:], axis=1), 1.0, atol=1e-12)
 
