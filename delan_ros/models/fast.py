@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from delan_ros.models.nominal import nominal_terms
+from delan_ros.models.terms.friction import held_states
 from delan_ros.models.prediction import Prediction
 from delan_ros.models.motor import motor_friction, motor_friction_constants, simple_friction
 from delan_ros.models.networks import sigmoid, softplus
@@ -350,6 +351,7 @@ class FastPredictor:
             friction = simple_friction(np, P, "fr", qd)
         else:
             friction = np.zeros((N, n))
+        states = held_states(self.cfg, states, z)
         for term in self.additive_terms:
             friction = friction + term.torque(np, P, q, qd, qdd, states)
         if use_kin:
@@ -407,6 +409,7 @@ class FastPredictor:
             friction = simple_friction(np, self.P, "fr", qd)
         else:
             friction = np.zeros((1, n))
+        states = held_states(self.cfg, states, z)
         for term in self.additive_terms:
             friction = friction + term.torque(np, self.P, q, qd, qdd, states)
         if wrench is None:

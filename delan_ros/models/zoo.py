@@ -21,6 +21,7 @@ from delan_ros.models.lagrangian import assemble_cholesky, n_cholesky, rigid_bod
 from delan_ros.models.networks import Array, Params, joint_features, mlp
 from delan_ros.models.registry import ModelSpec, get_spec
 from delan_ros.models.terms import active_terms
+from delan_ros.models.terms.friction import held_states
 
 
 @dataclass
@@ -49,6 +50,8 @@ class ModelConfig:
     #                        the nominal prior (models/terms/inertial.py; model files keep theirs)
     stribeck: bool = True  # motor models: Stribeck breakaway friction per joint (models/terms/friction.py)
     velocity_asymmetry: bool = True  # motor models: Coulomb level per direction of motion (same module)
+    friction_hold: bool = True  # motor models: the Stribeck and direction-asymmetry levels follow the
+    #                             presliding state, so they hold at standstill (models/terms/friction.py)
     friction_memory: bool = True  # motor models: Dahl friction with memory, c and x0 learned, a state
     #                               carried along the path (models/terms/friction_memory.py)
     blackbox_skip: str = "coulomb"  # delan-ffnn / smm-c black box = MLP(x) + W x_skip, W started from
@@ -301,9 +304,10 @@ class ZooModel(nn.Module):
             if part is not None:
                 friction = part if friction is None else friction + part
         friction = zero if friction is None else friction
+        held = held_states(cfg, nominal, z)  # + the presliding z for the terms that hold at rest
         for term in self.model_terms:  # additive terms: in the friction (non-rigid-body) torque
             if not hasattr(term, "fold_prior"):
-                friction = friction + term.torque(xp, P, q, qd, qdd, nominal)
+                friction = friction + term.torque(xp, P, q, qd, qdd, held)
         for head in self.heads:  # external-force heads: learned kinematics and J^T F
             kin = head.external(self, xp, P, x, wrench)
             if kin is not None:

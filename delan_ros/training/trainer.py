@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -21,6 +21,7 @@ from delan_ros.data.frames import quaternion_to_matrix
 from delan_ros.models.heads import FitData
 from delan_ros.models.inference import nominal_terms
 from delan_ros.models.motor import presliding_from_path
+from delan_ros.models.terms.friction import HOLD_KEY, held_states
 from delan_ros.models.registry import MODEL_VERSION, get_spec
 from delan_ros.models.trained import TrainedModel
 from delan_ros.models.zoo import Normalisation, ZooModel
@@ -240,8 +241,11 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
     with torch.no_grad():  # the stateful terms' states at their starting parameters, along the trajectories
         states = {key: term.sequence_state(net.torch_params(), seqs[key]).numpy()[idx]
                   for term in _memory_terms(net) for key in [id(term)]}
+    held = held_states(net.config, {}, data.z)  # the presliding z, for the terms that hold at rest
     term_columns = [term.least_squares(net, robot, q, qd, qdd, state=states[id(term)])
-                    if id(term) in states else term.least_squares(net, robot, q, qd, qdd)
+                    if id(term) in states else
+                    term.least_squares(net, robot, q, qd, qdd, held=held[HOLD_KEY])
+                    if getattr(term, "held", False) and held else term.least_squares(net, robot, q, qd, qdd)
                     for term in fitted]
     term_bounds = [term.least_squares_bounds(net) if hasattr(term, "least_squares_bounds") else
                    (np.full(c.shape[2], -np.inf), np.full(c.shape[2], np.inf))
@@ -400,6 +404,23 @@ def _presliding_np(ds: Dataset, net: ZooModel, delta: float) -> np.ndarray | Non
                                 trajectory=ds.trajectory)
 
 
+def position_flicker(q: np.ndarray, trajectory: np.ndarray | None = None) -> float:
+    """Fraction of samples where a joint's position steps back and forth (up, down, up or the
+    reverse in three consecutive steps): the sub-quantum flicker of logged positions at rest.
+
+    A smooth motion turns once at a reversal and never flickers (0); the real UR10e train split: 10 %.
+    """
+    d = np.diff(np.asarray(q, dtype=np.float64), axis=0)
+    if trajectory is not None:  # no steps across a change of trajectory
+        d[np.diff(np.asarray(trajectory)) != 0] = 0.0
+    s = np.sign(d)
+    alternating = (s[2:] * s[1:-1] < 0) & (s[1:-1] * s[:-2] < 0)
+    return float(alternating.any(1).mean()) if len(alternating) else 0.0
+
+
+FLICKER_MIN = 1e-3  # below this position flicker (fraction of samples) the presliding play is 0
+
+
 def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainResult:
     """Train ``config.model`` on a dataset (validation split by trajectory, early stopping).
 
@@ -411,6 +432,11 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
         :class:`TrainResult` with the best-validation model.
     """
     config.validate()
+    if config.model_config.presliding_play > 0 and position_flicker(ds.q, ds.trajectory) < FLICKER_MIN:
+        # the play only hides position flicker at rest; on smooth positions it would only delay the
+        # presliding state's turn after a reversal (docs/models.md, "Rest-to-rest motion")
+        config = replace(config, model_config=replace(config.model_config, presliding_play=0.0))
+        log.info("positions do not flicker: presliding play 0")
     spec = get_spec(config.model)
     if ds.robot != robot.name:
         raise ValueError(f"data is from robot '{ds.robot}', the model is for '{robot.name}'")
