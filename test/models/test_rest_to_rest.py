@@ -55,3 +55,8 @@ def test_position_flicker_tells_logged_positions_from_smooth_ones() -> None:
     assert position_flicker(smooth) == 0.0  # reversals turn once
     rest = 0.3 + np.random.default_rng(0).normal(0, 5e-5, smooth.shape)
     assert position_flicker(np.round(rest, 4)) > 0.05  # a pose at rest, logged in 1e-4 rad quanta
+
+
+def test_model_files_from_before_the_hold_keep_the_smooth_sign() -> None:
+    assert ModelConfig().friction_hold  # new models hold the Stribeck / asymmetry levels at rest
+    assert not ModelConfig.from_dict({"stribeck": True, "velocity_asymmetry": True}).friction_hold
