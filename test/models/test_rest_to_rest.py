@@ -44,7 +44,8 @@ def test_multi_sine_training_predicts_the_holding_friction_of_rest_to_rest_motio
     config = TrainConfig(model="delan-mkf", epochs=2, progress=False, model_config=small)
     result = train_model(train, config, load_robot("ur10e"))
     r2 = evaluate_dataset(result.model, ptp)
-    print("rest-to-rest R²", np.round(r2.r2, 4), "standstill share of the error", np.round(r2.standstill_error_fraction, 2))
+    print("rest-to-rest R²", np.round(r2.r2, 4),
+          "standstill share of the error", np.round(r2.standstill_error_fraction, 2))
     assert r2.r2_mean >= THRESHOLD, r2.r2
     assert min(r2.r2) > 0.97, r2.r2
 
