@@ -165,8 +165,8 @@ class _Solver:
         # equations are assembled joint by joint (A^T A = sum_j G_j^T G_j).
         shared: list[np.ndarray] = []  # (n_rows, 6) each
         layout: list[tuple[str, int, int]] = []  # (effect, joint or -1, parameter index)
-        own: list[list[np.ndarray]] = [[] for _ in range(6)]  # per joint: (n_rows,) columns
-        own_index: list[list[int]] = [[] for _ in range(6)]
+        own: list[list[np.ndarray]] = [[] for _ in range(ctx.robot.dof)]  # per joint: (n_rows,) columns
+        own_index: list[list[int]] = [[] for _ in range(ctx.robot.dof)]
         own_layout: list[tuple[str, int, int]] = []
         for name, cols, mask in blocks:
             shifted = ctx.shifted_columns(name, searched.get(name) if ctx.component(name).search else None,
@@ -206,7 +206,7 @@ class _Solver:
             # Gauss-Newton in kappa: i ~ kappa_bar (fixed + X theta) + dkappa t_bar + o.
             ata = np.zeros((n_par, n_par))
             atb = np.zeros(n_par)
-            for j in range(6):
+            for j in range(ctx.robot.dof):
                 cols_j = own[j] + [col[:, j] for col in shared]
                 if not cols_j:
                     continue
@@ -264,7 +264,7 @@ def _bounded_solve(ata: np.ndarray, atb: np.ndarray, lower: np.ndarray) -> np.nd
 
 
 def _zeros(name: str, cols: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    return np.zeros(cols.shape[2]) if mask is None else np.zeros((6, cols.shape[2]))
+    return np.zeros(cols.shape[2]) if mask is None else np.zeros(cols.shape[1:])
 
 
 def _line_search(loss: Callable[[float], float], lo: float, hi: float, n_grid: int,
@@ -331,7 +331,7 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
     solver = _Solver(ctx, split, joints)
     theta = {k: v.copy() for k, v in (init.theta if init else {}).items() if k in joints}
     gain_name, delay_name = _of_fit(ctx, joints, "gain"), _of_fit(ctx, joints, "delay")
-    kappa = init.kappa.copy() if init is not None and gain_name is not None else np.ones(6)
+    kappa = init.kappa.copy() if init is not None and gain_name is not None else np.ones(ctx.robot.dof)
     delay = init.delay if init is not None and delay_name is not None else 0.0
     searched: dict[str, Any] = {}  # effect -> its searched parameter (the base model's is kept)
     from_base: set[str] = set()

@@ -71,8 +71,8 @@ def find_swap(robot: RobotModel, data: DiagnoseData, pred: np.ndarray) -> Swap |
     q0, qd0, qdd0, cur, pred = (x[rows] for x in (data.q, data.qd, data.qdd, data.current, pred))
     base = _unexplained(cur, pred, qd0, qdd0, floor)
     best: Swap | None = None
-    for i, k in combinations(range(6), 2):
-        perm = np.arange(6)
+    for i, k in combinations(range(pred.shape[1]), 2):
+        perm = np.arange(pred.shape[1])
         perm[[i, k]] = [k, i]
         q, qd, qdd = q0[:, perm], qd0[:, perm], qdd0[:, perm]
         moved = robot.rnea_batch(q, qd, qdd) / np.asarray(robot.drive_gain)

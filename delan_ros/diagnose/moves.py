@@ -243,7 +243,7 @@ def regrow_together(sel: Selector, order: list[Accepted]) -> tuple[list[Accepted
     if full is None:
         raise RuntimeError("no fit of the accepted findings")
     full_sse = sc.sse(full.pred)
-    for j in range(6):
+    for j in range(sel.dof):
         names = [order[k].effect for k in per if not order[k].joints[j]
                  and not sel.excluded(order[k].effect)[j]
                  and sel.identifiable([order[k].effect])[j]]
@@ -262,7 +262,7 @@ def regrow_together(sel: Selector, order: list[Accepted]) -> tuple[list[Accepted
             ok &= bool(sel.ctx.component(name).shape_ok(fit.theta.get(name))[j])
             if ok:
                 gained.append(name)
-        only = np.zeros(6, dtype=bool)
+        only = np.zeros(sel.dof, dtype=bool)
         only[j] = True
         if len(gained) < 2 or not sel.better_sse(full_sse, sse, only)[0]:
             continue
@@ -290,8 +290,8 @@ def prune(sel: Selector, order: list[Accepted]) -> tuple[list[Accepted], bool]:
         for name, mask in accepted.items():
             if not sel.ctx.per_joint(name):
                 continue
-            sig = np.zeros(6, dtype=bool)
-            more = np.zeros(6, dtype=bool)
+            sig = np.zeros(sel.dof, dtype=bool)
+            more = np.zeros(sel.dof, dtype=bool)
             for j in np.flatnonzero(mask):
                 off = sc.sse(predict_fit(sel.ctx, full, drop=(name,), joint=int(j)))
                 sig[j] = sel.joint_tests(off, full_sse)[0][j]

@@ -57,7 +57,7 @@ def diagnose(robot: RobotModel, data: DiagnoseData, *,
             break
         for problem, joints in bad:
             LOG.warning("implausible best fit %s: %s", problem.effect, "; ".join(problem.problems))
-            exclude[problem.effect] = exclude.get(problem.effect, np.zeros(6, dtype=bool)) | joints
+            exclude[problem.effect] = exclude.get(problem.effect, np.zeros(robot.dof, dtype=bool)) | joints
         problems += [problem for problem, _ in bad]
         if best_loss is None:
             best_loss = selector.scorer.loss(selector.scorer.sse(pred_ext))
@@ -110,11 +110,11 @@ def _implausible(findings: list[Finding], effects: Effects,
     for finding in findings:
         name = finding.effect
         shared = not effects.component(name).per_joint
-        joints = list(range(6)) if shared else finding.joints
+        joints = list(range(robot.dof)) if shared else finding.joints
         reasons = implausible(effects, name, joints, robot)
         if not reasons:
             continue
-        mask = np.zeros(6, dtype=bool)
+        mask = np.zeros(robot.dof, dtype=bool)
         if not shared:
             mask[[j for j in joints if implausible(effects, name, [j], robot)]] = True
         if not mask.any():

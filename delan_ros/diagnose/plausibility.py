@@ -90,7 +90,7 @@ def likely_causes(robot: RobotModel, data: DiagnoseData, pred: np.ndarray) -> li
             causes.append(f"robot type: {warning}")
     still = np.abs(data.qd) < STANDSTILL
     resid = meas - pred
-    for j in range(6):
+    for j in range(resid.shape[1]):
         if still[:, j].sum() > 50 and (~still[:, j]).sum() > 50:
             hold = float(np.mean(resid[still[:, j], j]))
             spread = float(np.std(resid[~still[:, j], j]))

@@ -41,11 +41,12 @@ def write_plots(dg: Diagnosis, folder: str | Path, dpi: int = 80) -> list[Path]:
     test = dg.split.test
     paths = []
     label = "extended (" + (", ".join(f.effect for f in dg.findings) or "no finding") + ")"
+    dof = d.q.shape[1]  # the robot's joints
 
     # 1. residual vs velocity: the friction shape
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5))
+    fig, axes = plt.subplots(2, (dof + 1) // 2, figsize=(12, 6.5))
     pick = _subsample(len(d))
-    for j, ax in enumerate(axes.flat):
+    for j, ax in zip(range(dof), axes.flat):
         qd = d.qd[:, j]
         ax.scatter(qd[pick], res_sim[pick, j], s=2, c="0.6", alpha=0.4, lw=0)
         for res, color, name in ((res_sim, "tab:red", "simulation"), (res_ext, "tab:blue", label)):
@@ -65,7 +66,8 @@ def write_plots(dg: Diagnosis, folder: str | Path, dpi: int = 80) -> list[Path]:
     # 2. residual vs time (first trajectory, held-out blocks shaded)
     idx = d.segments()[0]
     t = (d.stamps[idx] - d.stamps[idx[0]]) * 1e-9
-    fig, axes = plt.subplots(6, 1, figsize=(12, 10), sharex=True)
+    fig, axes = plt.subplots(dof, 1, figsize=(12, 10), sharex=True, squeeze=False)
+    axes = axes[:, 0]
     for j, ax in enumerate(axes):
         ax.plot(t, res_sim[idx, j], color="tab:red", lw=0.7, label="simulation")
         ax.plot(t, res_ext[idx, j], color="tab:blue", lw=0.7, label=label)
@@ -82,8 +84,8 @@ def write_plots(dg: Diagnosis, folder: str | Path, dpi: int = 80) -> list[Path]:
     paths.append(_save(fig, folder / "residual_vs_time.png", dpi, plt))
 
     # 3. residual vs acceleration and configuration (inertial / gravity signatures)
-    fig, axes = plt.subplots(2, 6, figsize=(15, 5))
-    for j in range(6):
+    fig, axes = plt.subplots(2, dof, figsize=(2.5 * dof, 5), squeeze=False)
+    for j in range(dof):
         for row, (x, name) in enumerate(((d.qdd[:, j], "qdd [rad/s^2]"), (d.q[:, j], "q [rad]"))):
             ax = axes[row, j]
             ax.scatter(x[pick], res_sim[pick, j], s=2, c="0.6", alpha=0.4, lw=0)
@@ -108,12 +110,12 @@ def write_plots(dg: Diagnosis, folder: str | Path, dpi: int = 80) -> list[Path]:
     fig, ax = plt.subplots(figsize=(8, 3.5))
     width = 0.8 / len(bars)
     for k, (name, values, color) in enumerate(bars):
-        ax.bar(np.arange(6) + (k - (len(bars) - 1) / 2) * width, values, width, color=color,
+        ax.bar(np.arange(dof) + (k - (len(bars) - 1) / 2) * width, values, width, color=color,
                label=name)
     floor = dg.noise_var / np.maximum(np.var(meas, axis=0), 1e-12)
-    ax.plot(np.arange(6), floor, "k_", ms=20, mew=2, label="noise floor")
+    ax.plot(np.arange(dof), floor, "k_", ms=20, mew=2, label="noise floor")
     ax.set_yscale("log")
-    ax.set_xticks(range(6), [f"J{j}" for j in range(6)])
+    ax.set_xticks(range(dof), [f"J{j}" for j in range(dof)])
     ax.set_ylabel("held-out NMSE")
     ax.legend(fontsize=8)
     ax.set_title("Held-out NMSE per joint, before / after the findings", fontsize=10)

@@ -116,11 +116,11 @@ def _fmt(values: Any, digits: int = 3) -> str:
     return " ".join(f"{v:.{digits}f}" for v in values)
 
 
-def _params_text(params: Mapping[str, Any], joints: list[int]) -> str:
+def _params_text(params: Mapping[str, Any], joints: list[int], dof: int) -> str:
     parts = []
     for key, value in params.items():
         arr = np.asarray(value, dtype=float).reshape(-1)
-        if arr.size == 6:
+        if arr.size == dof:  # per joint: the values on ``joints``
             parts.append(f"{key}=[" + ", ".join(f"{arr[j]:.4g}" for j in joints) + "]")
         elif arr.size == 3:
             parts.append(f"{key}=[" + ", ".join(f"{v:.3g}" for v in arr) + "]")
@@ -132,6 +132,7 @@ def _params_text(params: Mapping[str, Any], joints: list[int]) -> str:
 def markdown_summary(report: Mapping[str, Any]) -> str:
     """Human-readable summary of a report dict."""
     sim, ext = report["simulation"], report["extended"]
+    dof = len(sim["nmse"])  # the robot's joints
     lines = [f"# delan diagnose: {report['robot']}, {report['samples']} samples "
              f"({report['heldout']['samples']} held out in {report['heldout']['blocks']} blocks)", ""]
     if report.get("base_effects"):
@@ -153,13 +154,13 @@ def markdown_summary(report: Mapping[str, Any]) -> str:
                   "|---|---|---|---|---|---|"]
         for k, f in enumerate(report["findings"], 1):
             lines.append(f"| {k} | `{f['effect']}` | {f['joints']} | "
-                         f"{_params_text(f['parameters'], f['joints'])} | "
+                         f"{_params_text(f['parameters'], f['joints'], dof)} | "
                          f"{100 * f['heldout_gain']:.1f} % | {f['confidence']:.2f} |")
         lines.append("")
     for note in report.get("notes") or []:
         lines += [f"Note: {note}", ""]
-    lines += ["## Held-out fit per joint", "", "| | " + " | ".join(f"J{j}" for j in range(6))
-              + " | mean |", "|---" * 8 + "|",
+    lines += ["## Held-out fit per joint", "", "| | " + " | ".join(f"J{j}" for j in range(dof))
+              + " | mean |", "|---" * (dof + 2) + "|",
               "| NMSE simulation | " + " | ".join(f"{v:.4f}" for v in sim["nmse"])
               + f" | {sim['nmse_mean']:.4f} |",
               "| NMSE extended | " + " | ".join(f"{v:.4f}" for v in ext["nmse"])

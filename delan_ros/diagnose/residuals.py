@@ -51,7 +51,7 @@ def residual_summary(data: DiagnoseData, pred: np.ndarray, tau_rb: np.ndarray,
     res = data.current - pred
     t = data.stamps * 1e-9
     out = []
-    for j in range(6):
+    for j in range(res.shape[1]):
         r, qd = res[:, j], data.qd[:, j]
         corr = {"velocity": _corr(r, qd), "sign_velocity": _corr(r, smooth_sign(qd)),
                 "acceleration": _corr(r, data.qdd[:, j]), "time": _corr(r, t),

@@ -52,8 +52,8 @@ class Scorer:
         if pred is None:
             raise ValueError("held-out error of a fit without predictions")
         err2 = (pred[self.rows] - self.meas) ** 2
-        out = np.empty((self.ids.size, 6))
-        for j in range(6):
+        out = np.empty((self.ids.size, err2.shape[1]))
+        for j in range(err2.shape[1]):
             out[:, j] = np.bincount(self.index, weights=err2[:, j], minlength=self.ids.size)
         return out
 

@@ -100,6 +100,11 @@ class Selector:
         return not self.lacks_wrench(name) and not any(
             self.ctx.component(p).wrench_term and p in self.ctx.base for p in name.split("+"))
 
+    @property
+    def dof(self) -> int:
+        """The robot's joint count."""
+        return int(self.ctx.robot.dof)
+
     def significant_joints(self, before: np.ndarray, after: np.ndarray) -> np.ndarray:
         """Joints whose held-out loss ``after`` is significantly below ``before`` (K, 6 block SSE)."""
         return self.joint_tests(before, after)[0]
@@ -110,9 +115,9 @@ class Selector:
         RMS, default ``min_size``)."""
         c = self.config
         size = c.min_size if size is None else size
-        mask = np.zeros(6, dtype=bool)
-        tvals = np.zeros(6)
-        for j in range(6):
+        mask = np.zeros(self.dof, dtype=bool)
+        tvals = np.zeros(self.dof)
+        for j in range(self.dof):
             total = float(np.sum(before[:, j]))
             gain = total - float(np.sum(after[:, j]))
             floor = float(self.scorer.floor[j])
@@ -133,8 +138,8 @@ class Selector:
         """
         sc = self.scorer
         if self.ctx.per_joint(names[0]):
-            sig, more, tvals = np.zeros(6, dtype=bool), np.zeros(6, dtype=bool), np.zeros(6)
-            for j in range(6):
+            sig, more, tvals = np.zeros(self.dof, dtype=bool), np.zeros(self.dof, dtype=bool), np.zeros(self.dof)
+            for j in range(self.dof):
                 off = sc.sse(predict_fit(self.ctx, fit, drop=tuple(names), joint=j))
                 mask, t = self.joint_tests(off, sse)
                 sig[j], tvals[j] = mask[j], t[j]
@@ -152,7 +157,7 @@ class Selector:
         c, sc = self.config, self.scorer
         names = name.split("+")
         joints = dict(accepted)
-        first = np.ones(6, dtype=bool) if start is None else np.asarray(start, dtype=bool)
+        first = np.ones(self.dof, dtype=bool) if start is None else np.asarray(start, dtype=bool)
         first = first & self.identifiable(names)
         for n in names:
             first &= readmit | ~self.excluded(n)
@@ -164,14 +169,14 @@ class Selector:
             # each part keeps the joints where its own term is significant; refit on those until
             # every kept joint is still significant (masks only shrink)
             for _ in range(3):
-                tvals = np.zeros(6)
+                tvals = np.zeros(self.dof)
                 for n in names:
                     sig_n, t_n = self.own_joints(fit, [n], sse)
                     sig_n &= self.ctx.component(n).shape_ok(fit.theta.get(n))  # a Stribeck hump: s > c
                     parts[n] = joints[n] & sig_n
                     tvals = np.maximum(tvals, np.where(parts[n], t_n, 0.0))
                 if not any(parts[n].any() for n in names):
-                    return Candidate(name, fit, np.zeros(6, dtype=bool), sc.loss(sse), sse,
+                    return Candidate(name, fit, np.zeros(self.dof, dtype=bool), sc.loss(sse), sse,
                                      valid=False)
                 if all(np.array_equal(parts[n], joints[n]) for n in names):
                     break
@@ -213,12 +218,12 @@ class Selector:
 
     def excluded(self, name: str) -> np.ndarray:
         """Joints (6,) where ``name`` may not be tried (its best fit there was implausible)."""
-        return self.exclude.get(name, np.zeros(6, dtype=bool))
+        return self.exclude.get(name, np.zeros(self.dof, dtype=bool))
 
     def identifiable(self, names: list[str]) -> np.ndarray:
         """Joints (6,) where every part of a candidate can be told from the noise at all (each
         component's ``identifiable``: a drive gain needs a rigid-body current well above it)."""
-        mask = np.ones(6, dtype=bool)
+        mask = np.ones(self.dof, dtype=bool)
         noise = np.sqrt(noise_floor(self.ctx.data))
         for name in names:
             mask &= self.ctx.component(name).identifiable(self.ctx, noise)

@@ -20,9 +20,6 @@ from delan_ros.sim.catalogue import Catalogue, Effect
 from delan_ros.sim.catalogue.time_delay import stamps_seconds
 from delan_ros.sim.effects import Effects, EffectsLike, as_effects
 
-ONES = np.ones(6)
-ZEROS = np.zeros(6)
-
 
 def _key(value: Any) -> Any:
     """Cache key of a searched parameter (None, a float or per-joint values)."""
@@ -86,14 +83,14 @@ class Context:
     def __init__(self, robot: RobotModel, data: DiagnoseData, base: EffectsLike | None = None,
                  catalogue: Catalogue | None = None) -> None:
         self.robot, self.data = robot, data
-        self.base: Effects = as_effects(base, catalogue)
+        self.base: Effects = as_effects(base, catalogue, dof=robot.dof)
         self.catalogue: Catalogue = self.base.catalogue
         self.shifter = Shifter(data)
         gains = [comp.gain(p) for comp, p in self.base.in_stage("gain")]
         self.g0 = np.asarray(gains[-1] if gains else robot.drive_gain, dtype=float)
         self.d0 = float(sum(comp.lag(p) for comp, p in self.base.in_stage("timing")))
         self.o0 = sum((comp.current(p, 1)[0] for comp, p in self.base.in_stage("current")),
-                      ZEROS.copy())
+                      np.zeros(robot.dof))
         torque_side = self.base.where(lambda c: c.acts_on not in ("current", "timing"))
         for name in torque_side:
             if self.component(name).wrench_term and data.wrench is None:

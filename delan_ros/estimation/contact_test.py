@@ -34,8 +34,9 @@ class ContactTest:
 
     def __init__(self, spread: SpreadModel | None, false_alarms_per_hour: float,
                  statistic: str = "joint", release_ratio: float = 0.5, release_s: float = 0.05,
-                 record: bool = False, merge_s: float = 0.3) -> None:
-        """``spread`` None (calibration): no detection, the features are recorded. The flag stays
+                 record: bool = False, merge_s: float = 0.3, dof: int = 6) -> None:
+        """``spread`` None (calibration): no detection, the features are recorded; ``dof``: the
+        robot's joint count (``robot.dof``; 6 for the UR arms). The flag stays
         up ``merge_s`` after the residual released, and an onset within it continues the event: a
         hand letting go makes the arm spring back, which is the same contact."""
         if statistic not in STATISTICS:
@@ -46,12 +47,13 @@ class ContactTest:
                        for name in REGIMES]  # per regime: rest, moving, transient
         self.records: list[tuple] | None = [] if record or spread is None else None
         self.state = ContactState(spread, keep_features=self.records is not None)
-        self.detector = CollisionDetector(np.ones(6), np.zeros(6), release_ratio, release_s)
-        self.last_sigma = np.full(6, np.nan)
+        self.dof = int(dof)
+        self.detector = CollisionDetector(np.ones(dof), np.zeros(dof), release_ratio, release_s)
+        self.last_sigma = np.full(dof, np.nan)
         self.merge_ns = int(merge_s * 1e9)
         self._released_ns: int | None = None
         self.jacobian: Callable[[np.ndarray], np.ndarray] | None = None
-        self._zs = np.zeros(6)  # low-passed z of the force statistic
+        self._zs = np.zeros(dof)  # low-passed z of the force statistic
         self.last_statistic = math.nan
 
     @property
@@ -176,7 +178,7 @@ class ContactTest:
         """One row through the detector and the merge window; the flag."""
         det = self.detector
         was, n_events = det.active, len(det.events)
-        flag = det.update(dev, np.zeros(6), stamp_ns)
+        flag = det.update(dev, np.zeros(self.dof), stamp_ns)
         lingering = self._released_ns is not None and stamp_ns - self._released_ns <= self.merge_ns
         if was and not flag:
             self._released_ns, lingering = stamp_ns, True

@@ -245,7 +245,7 @@ class EstimatorCore:
         spread = spread_of(model)  # calibrated residual spread: thresholds from one rate
         self.contact = None if spread is None else ContactTest(
             spread, cfg.false_alarms_per_hour, cfg.contact_statistic, cfg.release_ratio,
-            cfg.release_s)
+            cfg.release_s, dof=self.robot.dof)
         if self.contact is not None:
             self.detector = self.contact.detector
         self.model_kind = model_kind(model)

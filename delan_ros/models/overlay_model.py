@@ -48,31 +48,33 @@ class OverlayModel:
         self.robot = robot_model.name
         self.name = name
         self.joint_names = tuple(robot_model.joint_names)
-        self.effects = fx = as_effects(effects)
+        dof = robot_model.dof
+        self.effects = fx = as_effects(effects, dof=dof)
         gains = fx.in_stage("gain")
         gain = gains[-1][0].gain(gains[-1][1]) if gains else robot_model.drive_gain
-        self.drive_gain = np.asarray(gain, dtype=np.float64).reshape(6).copy()
+        self.drive_gain = np.asarray(gain, dtype=np.float64).reshape(dof).copy()
         # the rigid body with the overlay's payload / tilt (a new model; robot_model is unchanged)
         self._rigid_model = modified_model(robot_model, fx.where(lambda c: c.acts_on == "model"))
         # reflected inertias go into H, the wrench term is the wrench input: the rest is friction
         self._torque_effects = fx.where(lambda c: c.acts_on in ("model", "torque")
                                         and not c.wrench_term and c.armature(fx[c.name]) is None)
-        self._rotor = np.zeros(6)
+        self._rotor = np.zeros(dof)
         for comp_name, params in fx.items():
             extra = fx.component(comp_name).armature(params)
             if extra is not None:
-                self._rotor = self._rotor + np.asarray(extra, dtype=float).reshape(6)
-        offset = sum((comp.current(p, 1)[0] for comp, p in fx.in_stage("current")), np.zeros(6))
-        self._offset_torque = self.drive_gain * np.asarray(offset, dtype=float).reshape(6)
+                self._rotor = self._rotor + np.asarray(extra, dtype=float).reshape(dof)
+        offset = sum((comp.current(p, 1)[0] for comp, p in fx.in_stage("current")), np.zeros(dof))
+        self._offset_torque = self.drive_gain * np.asarray(offset, dtype=float).reshape(dof)
         self.not_applied = tuple(comp.name for comp, _ in fx.in_stage("timing"))
 
     def predict(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                 wrench: np.ndarray | None = None) -> Prediction:
-        """Currents and torque split for (6,) or (N, 6) inputs (wrench: env on flange, tool0)."""
+        """Currents and torque split for (dof,) or (N, dof) inputs (wrench: env on flange, tool0)."""
         from delan_ros.sim.effects import motor_response
 
-        q, qd, qdd, wrench = as_batch(q, qd, qdd, wrench)
         rm = self.robot_model
+        q, qd, qdd = as_batch(q, qd, qdd, dof=rm.dof)
+        (wrench,) = as_batch(wrench)  # a wrench has 6 values whatever the arm
         n = q.shape[0]
         nom = nominal_terms(self._rigid_model, q, qd)
         H = nom["H"] + np.diag(self._rotor)[None]
@@ -81,7 +83,7 @@ class OverlayModel:
         tau_torque = motor_response(rm, q, qd, qdd, self._torque_effects).tau
         tau_rb = np.einsum("nij,nj->ni", nom["H"], qdd) + c + g
         friction = tau_torque - tau_rb + self._offset_torque
-        tau_external = np.zeros((n, 6)) if wrench is None else -rm.wrench_torque_batch(q, wrench)
+        tau_external = np.zeros((n, rm.dof)) if wrench is None else -rm.wrench_torque_batch(q, wrench)
         tau = tau_inertial + c + g + friction + tau_external
         return Prediction(current=tau / self.drive_gain, tau=tau, tau_inertial=tau_inertial,
                           tau_coriolis=c.copy(), tau_gravity=g.copy(), tau_friction=friction,

@@ -100,7 +100,7 @@ def _feedforward(model: Any, law: str) -> tuple[Any, np.ndarray | None]:
 def _check_stiffness(plant: RobotModel, q0: np.ndarray, effects: Effects,
                      armature: np.ndarray, dt: float) -> None:
     """Refuse friction so stiff (damping slope / inertia) that explicit RK4 at dt would blow up."""
-    slope = np.zeros(6)
+    slope = np.zeros(plant.dof)
     for name, params in effects.items():
         if effects.component(name).friction:
             slope += effects.component(name).slope(params)
@@ -125,7 +125,7 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
         trajectory: desired motion; the arm starts on it (q_d(0), qd_d(0)).
         model: feed-forward model (DynamicsModel or RobotModel); None = the plant's own rigid-body
             model (with its payload / tilt effects, without friction): exact for rigid-body plants.
-        kp, kv: PD gains of Eq. 25 [1/s^2], [1/s] (scalars or (6,)).
+        kp, kv: PD gains of Eq. 25 [1/s^2], [1/s] (scalars or (dof,)).
         rate_hz: integration rate [Hz] (>= 1000), RK4 steps of 1 / rate_hz.
         disturbance: external force (base frame) acting on the flange.
         plant_effects: catalogue effects of the plant (see the module doc).
@@ -137,7 +137,7 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
     """
     if rate_hz < 1000:
         raise ValueError(f"closed-loop rate must be >= 1000 Hz, got {rate_hz}")
-    effects = as_effects(plant_effects)
+    effects = as_effects(plant_effects, dof=plant.dof)
     for name in effects:
         refusal = effects.component(name).no_plant
         if refusal is not None:
@@ -157,7 +157,7 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
     ff_current, ff_gain = _feedforward(plant_fx if model is None else model, law)
     gains = effects.in_stage("gain")
     gain_true = gains[-1][0].gain(gains[-1][1]) if gains else plant.drive_gain
-    kp_, kv_ = np.broadcast_to(kp, 6).astype(float), np.broadcast_to(kv, 6).astype(float)
+    kp_, kv_ = np.broadcast_to(kp, plant.dof).astype(float), np.broadcast_to(kv, plant.dof).astype(float)
     pmodel, pdata, frame = plant_fx.model, plant_fx.data, plant.tool0_id
     world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
     _check_stiffness(plant, des_q[0], effects, armature, dt)
@@ -191,8 +191,9 @@ def run_closed_loop(plant: RobotModel, trajectory: PointToPoint | Fourier, durat
             tau = tau + jac[:3].T @ forces[h]
         return pin.aba(pmodel, pdata, q, qd, tau)
 
-    log_q, log_qd = np.empty((n, 6)), np.empty((n, 6))
-    log_i, log_tau, log_w = np.empty((n, 6)), np.empty((n, 6)), np.zeros((n, 6))
+    dof = plant.dof
+    log_q, log_qd = np.empty((n, dof)), np.empty((n, dof))
+    log_i, log_tau, log_w = np.empty((n, dof)), np.empty((n, dof)), np.zeros((n, 6))
     q, qd = des_q[0].copy(), des_qd[0].copy()
     start = time.perf_counter()
     for k in range(n):

@@ -45,12 +45,18 @@ EFFECTS: tuple[str, ...] = CATALOGUE.names
 
 
 # -- parameters -----------------------------------------------------------------------------------
-def _param_value(effect: str, spec: ParamSpec, value: Any) -> float | np.ndarray:
+#: Joint count of effects built without a robot (the 6-axis UR arms of ``params/``).
+DEFAULT_DOF = 6
+
+
+def _param_value(effect: str, spec: ParamSpec, value: Any, dof: int) -> float | np.ndarray:
     arr = np.array(value, dtype=float).reshape(-1)
-    if spec.kind == "joint" and arr.size == 1:
-        arr = np.full(6, arr[0])
-    if arr.size != spec.size:
-        raise ValueError(f"effect '{effect}': parameter '{spec.name}' needs {spec.size} value(s) "
+    size = spec.size(dof)
+    if spec.kind in ("joint", "vec6") and arr.size == 1:  # one value stands for all
+        arr = np.full(size, arr[0])
+    if arr.size != size:
+        per = f" (one per joint of a {dof}-joint robot)" if spec.kind == "joint" else ""
+        raise ValueError(f"effect '{effect}': parameter '{spec.name}' needs {size} value(s){per} "
                          f"[{spec.unit}], got {arr.size}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"effect '{effect}': parameter '{spec.name}' must be finite, got {value!r}")
@@ -60,7 +66,8 @@ def _param_value(effect: str, spec: ParamSpec, value: Any) -> float | np.ndarray
     return arr
 
 
-def _normalised(comp: Effect, params: Mapping[str, Any] | None, check: bool) -> EffectParams:
+def _normalised(comp: Effect, params: Mapping[str, Any] | None, check: bool, dof: int
+                ) -> EffectParams:
     params = dict(params or {})
     specs = {s.name: s for s in comp.params}
     unknown = sorted(set(params) - set(specs))
@@ -71,7 +78,7 @@ def _normalised(comp: Effect, params: Mapping[str, Any] | None, check: bool) -> 
     for spec in comp.params:
         if spec.name not in params and spec.default is None:
             raise ValueError(f"effect '{comp.name}': missing parameter '{spec.name}' [{spec.unit}]")
-        norm[spec.name] = _param_value(comp.name, spec, params.get(spec.name, spec.default))
+        norm[spec.name] = _param_value(comp.name, spec, params.get(spec.name, spec.default), dof)
     if check:
         comp.check(norm)
     return MappingProxyType(norm)
@@ -86,19 +93,20 @@ class Effects(Mapping[str, EffectParams]):
 
     Built once at an edge (:meth:`from_dict`: the CLI, an overlay file, a preset, a fit) and passed
     down as it is: nothing downstream validates it again. Parameters are normalised (joint: a
-    read-only (6,) array, scalar: a float), the effects in the order given (the stages apply them
-    in catalogue order); two sets are equal (and hash alike) when they hold the same catalogue,
-    effects and values, in any order.
+    read-only (dof,) array for a robot of :attr:`dof` joints, scalar: a float), the effects in the
+    order given (the stages apply them in catalogue order); two sets are equal (and hash alike)
+    when they hold the same catalogue, joint count, effects and values, in any order.
     """
 
-    __slots__ = ("_params", "_catalogue", "_key")
+    __slots__ = ("_params", "_catalogue", "_dof", "_key")
 
-    def __init__(self, params: Mapping[str, EffectParams], catalogue: Catalogue, _token: object
-                 ) -> None:
+    def __init__(self, params: Mapping[str, EffectParams], catalogue: Catalogue, _token: object,
+                 dof: int = DEFAULT_DOF) -> None:
         if _token is not _PRIVATE:
             raise TypeError("build Effects with Effects.from_dict (validated) or Effects.none()")
         object.__setattr__(self, "_params", MappingProxyType(dict(params)))
         object.__setattr__(self, "_catalogue", catalogue)
+        object.__setattr__(self, "_dof", int(dof))
         object.__setattr__(self, "_key", None)
 
     def __setattr__(self, name: str, value: Any) -> None:
@@ -107,47 +115,72 @@ class Effects(Mapping[str, EffectParams]):
     # -- construction (the edges) --------------------------------------------------------------
     @classmethod
     def from_dict(cls, effects: Mapping[str, Mapping[str, Any] | None] | None,
-                  catalogue: Catalogue | None = None, *, check: bool = True) -> Effects:
-        """Check names and parameters and normalise them (joint: (6,), scalar: float).
+                  catalogue: Catalogue | None = None, *, check: bool = True,
+                  dof: int | None = None) -> Effects:
+        """Check names and parameters and normalise them (joint: (dof,), scalar: float).
         ``check=False`` skips the components' domain checks (fitted values, judged by plausibility).
         ``catalogue``: default :data:`~delan_ros.sim.catalogue.CATALOGUE` (or that of ``effects``
-        when it is an :class:`Effects`).
+        when it is an :class:`Effects`). ``dof``: the robot's joint count (``robot.dof``) the
+        per-joint parameters are checked against; default that of ``effects`` when it is an
+        :class:`Effects` (checked by :meth:`for_joints` when given), else :data:`DEFAULT_DOF`.
 
         Raises:
             ValueError: unknown effect or parameter, missing required parameter, wrong size, bad value.
         """
-        if isinstance(effects, Effects) and (catalogue is None or catalogue is effects.catalogue):
-            return effects
+        if isinstance(effects, Effects):
+            if catalogue is None or catalogue is effects.catalogue:
+                return effects if dof is None else effects.for_joints(dof)
+            dof = effects.dof if dof is None else dof
+        n = DEFAULT_DOF if dof is None else int(dof)
         cat = catalogue if catalogue is not None else CATALOGUE
-        out = {name: _normalised(cat.component(name), params, check)
+        out = {name: _normalised(cat.component(name), params, check, n)
                for name, params in (effects or {}).items()}
-        return cls(out, cat, _PRIVATE)
+        return cls(out, cat, _PRIVATE, n)
 
     @classmethod
-    def none(cls, catalogue: Catalogue | None = None) -> Effects:
+    def none(cls, catalogue: Catalogue | None = None, dof: int = DEFAULT_DOF) -> Effects:
         """No effect (the nominal model)."""
-        return cls({}, catalogue if catalogue is not None else CATALOGUE, _PRIVATE)
+        return cls({}, catalogue if catalogue is not None else CATALOGUE, _PRIVATE, dof)
+
+    def for_joints(self, dof: int) -> Effects:
+        """These effects on a robot of ``dof`` joints: themselves when built for ``dof`` joints or
+        when none has per-joint parameters (re-labelled), else a ValueError naming the mismatch."""
+        if dof == self._dof:
+            return self
+        sized = self._sized()
+        if sized:
+            raise ValueError(f"effects built for {self._dof} joints ({', '.join(sized)}) do not fit "
+                             f"a robot of {dof} joints: give one or {dof} values per joint parameter")
+        return Effects(self._params, self._catalogue, _PRIVATE, dof)
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
         """Plain JSON / YAML types (lists and floats); :meth:`from_dict` reads it back."""
         return {name: {k: _plain(v) for k, v in p.items()} for name, p in self._params.items()}
 
     # -- derived sets (already valid: no validation) -------------------------------------------
+    def _sized(self) -> list[str]:
+        """``effect.parameter`` of every per-joint parameter (sized by :attr:`dof`)."""
+        return [f"{name}.{spec.name}" for name in self._params
+                for spec in self._catalogue.component(name).params if spec.kind == "joint"]
+
     def where(self, keep: Callable[[Effect], bool]) -> Effects:
         """The effects whose component satisfies ``keep``."""
         return Effects({name: p for name, p in self._params.items()
-                        if keep(self._catalogue.component(name))}, self._catalogue, _PRIVATE)
+                        if keep(self._catalogue.component(name))}, self._catalogue, _PRIVATE,
+                       self._dof)
 
     def without(self, *names: str) -> Effects:
         """The effects but ``names``."""
         return Effects({n: p for n, p in self._params.items() if n not in names}, self._catalogue,
-                       _PRIVATE)
+                       _PRIVATE, self._dof)
 
     def union(self, other: Effects) -> Effects:
         """These effects with ``other``'s added (``other``'s parameters win), same catalogue."""
         if other.catalogue is not self._catalogue:
             raise ValueError("cannot join effects of two catalogues")
-        return Effects({**self._params, **other._params}, self._catalogue, _PRIVATE)
+        dof = other.dof if other._sized() or not self._sized() else self._dof
+        mine, theirs = self.for_joints(dof), other.for_joints(dof)  # ValueError: counts differ
+        return Effects({**mine._params, **theirs._params}, self._catalogue, _PRIVATE, dof)
 
     def in_domain(self) -> bool:
         """Whether every parameter is inside its effect's domain (the components' ``check``):
@@ -164,6 +197,11 @@ class Effects(Mapping[str, EffectParams]):
     def catalogue(self) -> Catalogue:
         """The catalogue the effects were validated against."""
         return self._catalogue
+
+    @property
+    def dof(self) -> int:
+        """The joint count the per-joint parameters were validated for."""
+        return self._dof
 
     def component(self, name: str) -> Effect:
         """The component of effect ``name`` (in :attr:`catalogue`)."""
@@ -187,7 +225,7 @@ class Effects(Mapping[str, EffectParams]):
         if self._key is None:
             key = tuple(sorted((name, tuple((k, np.asarray(v).tobytes()) for k, v in p.items()))
                                for name, p in self._params.items()))
-            object.__setattr__(self, "_key", (self._catalogue.names, key))
+            object.__setattr__(self, "_key", (self._catalogue.names, self._dof, key))
         return self._key
 
     def __eq__(self, other: object) -> bool:
@@ -208,16 +246,19 @@ class Effects(Mapping[str, EffectParams]):
         return self
 
     def __reduce__(self) -> tuple:
-        return (_rebuilt, ({name: dict(p) for name, p in self._params.items()}, self._catalogue))
+        return (_rebuilt, ({name: dict(p) for name, p in self._params.items()}, self._catalogue,
+                           self._dof))
 
 
-def _rebuilt(params: dict[str, dict[str, Any]], catalogue: Catalogue) -> Effects:
+def _rebuilt(params: dict[str, dict[str, Any]], catalogue: Catalogue, dof: int = DEFAULT_DOF
+             ) -> Effects:
     """An unpickled :class:`Effects` (its values were validated before pickling)."""
     for p in params.values():
         for value in p.values():
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
-    return Effects({name: MappingProxyType(p) for name, p in params.items()}, catalogue, _PRIVATE)
+    return Effects({name: MappingProxyType(p) for name, p in params.items()}, catalogue, _PRIVATE,
+                   dof)
 
 
 _PRIVATE = object()
@@ -226,9 +267,11 @@ _PRIVATE = object()
 EffectsLike = Union[Effects, Mapping[str, Mapping[str, Any] | None]]
 
 
-def as_effects(effects: EffectsLike | None, catalogue: Catalogue | None = None) -> Effects:
-    """``effects`` itself when it is an :class:`Effects`, else :meth:`Effects.from_dict` of it."""
-    return Effects.from_dict(effects, catalogue)
+def as_effects(effects: EffectsLike | None, catalogue: Catalogue | None = None,
+               dof: int | None = None) -> Effects:
+    """``effects`` itself when it is an :class:`Effects` (checked to fit ``dof`` joints when
+    given), else :meth:`Effects.from_dict` of it for a robot of ``dof`` joints."""
+    return Effects.from_dict(effects, catalogue, dof=dof)
 
 
 def parse_effect_spec(text: str) -> tuple[str, dict[str, Any]]:
@@ -255,7 +298,7 @@ def parse_effect_spec(text: str) -> tuple[str, dict[str, Any]]:
 def modified_model(robot: RobotModel, effects: EffectsLike) -> RobotModel:
     """A new model with the ``model`` effects applied; ``robot`` unchanged."""
     out = robot
-    for comp, params in as_effects(effects).in_stage("model"):
+    for comp, params in as_effects(effects, dof=robot.dof).in_stage("model"):
         out = comp.modify(out, params)
     return out
 
@@ -263,24 +306,24 @@ def modified_model(robot: RobotModel, effects: EffectsLike) -> RobotModel:
 def rigid_body_torque(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                       effects: EffectsLike | None = None) -> np.ndarray:
     """tau_rb (N, 6) [N m]: RNEA of the model with the model effects of ``effects``."""
-    return modified_model(robot, as_effects(effects)).rnea_batch(q, qd, qdd)
+    return modified_model(robot, as_effects(effects, dof=robot.dof)).rnea_batch(q, qd, qdd)
 
 
 def torque_terms(effects: EffectsLike, x: TermInputs, *, friction_only: bool = False) -> np.ndarray:
     """Sum (N, 6) [N m] of the torque terms of ``effects``, in catalogue order; with
     ``friction_only`` only the friction components (the closed loop's plant friction)."""
     tau = np.zeros(np.shape(x.qd))
-    for comp, params in as_effects(effects).in_stage("torque"):
+    for comp, params in as_effects(effects, dof=np.shape(x.qd)[-1]).in_stage("torque"):
         if comp.friction or not friction_only:
             tau = tau + comp.torque(x, params)
     return tau
 
 
 # -- everything at once ----------------------------------------------------------------------------
-def _rows(x: np.ndarray | None, name: str, n: int | None = None) -> np.ndarray:
+def _rows(x: np.ndarray | None, name: str, width: int, n: int | None = None) -> np.ndarray:
     arr = np.atleast_2d(np.asarray(x, dtype=float))
-    if arr.ndim != 2 or arr.shape[1] != 6 or (n is not None and arr.shape[0] != n):
-        raise ValueError(f"{name} must have shape (N, 6){'' if n is None else f' with N={n}'}, "
+    if arr.ndim != 2 or arr.shape[1] != width or (n is not None and arr.shape[0] != n):
+        raise ValueError(f"{name} must have shape (N, {width}){'' if n is None else f' with N={n}'}, "
                          f"got {np.shape(x)}")
     return arr
 
@@ -309,17 +352,17 @@ def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.nda
 
     Args:
         robot: nominal model (left unchanged on return).
-        q, qd, qdd: (N, 6) or (6,) joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
+        q, qd, qdd: (N, dof) or (dof,) joint positions [rad], velocities [rad/s], accelerations [rad/s^2].
         effects: the :class:`Effects` (a plain mapping is validated here); none gives RNEA / drive_gain.
         wrench: (N, 6) environment wrench on the flange, tool0 [N, N m]; required by and used only
             with a wrench term (the component's ``wrench_term``).
         stamps: (N,) int64 stamps [ns]; required by the ``timing`` effects.
     """
     single = np.ndim(q) == 1
-    q = _rows(q, "q")
+    q = _rows(q, "q", robot.dof)
     n = q.shape[0]
-    qd, qdd = _rows(qd, "qd", n), _rows(qdd, "qdd", n)
-    norm = as_effects(effects)
+    qd, qdd = _rows(qd, "qd", robot.dof, n), _rows(qdd, "qdd", robot.dof, n)
+    norm = as_effects(effects, dof=robot.dof)
     for name in norm:
         if norm.component(name).wrench_term and wrench is None:
             raise ValueError(f"effect '{name}' needs the wrench (N, 6)")
@@ -332,7 +375,7 @@ def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.nda
     changed = bool(norm.in_stage("model"))
     flow = changed and any(comp.needs_flow for comp, _ in torque)
     x = TermInputs(robot, q, qd, qdd, tau_flow=robot.rnea_batch(q, qd, qdd) if flow else tau_rb,
-                   wrench=None if wrench is None else _rows(wrench, "wrench", n))
+                   wrench=None if wrench is None else _rows(wrench, "wrench", 6, n))
     tau = tau_rb + torque_terms(norm, x)
 
     gains = norm.in_stage("gain")

@@ -51,9 +51,9 @@ class NoiseModel:
     def apply(self, rec: Recording, rng: np.random.Generator) -> Recording:
         """A copy of ``rec`` with noise on q, qd, current and wrench (always draws, in that order)."""
         n = len(rec)
-        q = rec.q + rng.normal(size=(n, 6)) * self.position
-        qd = rec.qd + rng.normal(size=(n, 6)) * self.velocity
-        current = rec.current + rng.normal(size=(n, 6)) * np.asarray(self.current, dtype=float)
+        q = rec.q + rng.normal(size=rec.q.shape) * self.position
+        qd = rec.qd + rng.normal(size=rec.qd.shape) * self.velocity
+        current = rec.current + rng.normal(size=rec.current.shape) * np.asarray(self.current, dtype=float)
         wrench = rec.wrench
         if wrench is not None:
             std = np.array([self.force] * 3 + [self.torque] * 3)

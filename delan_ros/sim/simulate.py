@@ -137,11 +137,12 @@ class Simulator:
             raise ValueError(f"sim rate {self.sim_rate_hz:g} Hz must be an integer multiple of the "
                              f"output rate {self.rate_hz:g} Hz")
         base = preset(config.preset, self.robot.params.gear_ratio)
-        given = as_effects(config.effects)
-        effects = Effects.from_dict(base.effects, given.catalogue).union(given)
+        dof = self.robot.dof  # per-joint parameters: one per joint of the robot simulated
+        given = as_effects(config.effects, dof=dof)
+        effects = Effects.from_dict(base.effects, given.catalogue, dof=dof).union(given)
         if config.scenario != "none":  # the wrench terms of the catalogue act
             effects = effects.union(Effects.from_dict(
-                {comp.name: {} for comp in given.catalogue.wrench_terms()}, given.catalogue))
+                {comp.name: {} for comp in given.catalogue.wrench_terms()}, given.catalogue, dof=dof))
         self.effects = effects
         self.noise = config.noise if config.noise is not None else base.noise
 

@@ -180,9 +180,10 @@ def random_fourier(params: RobotParams, duration: float, rng: np.random.Generato
         raise ValueError("duration must be > 0 and harmonics >= 1")
     qlim, vlim = _limits(params, position_fraction, velocity_fraction)
     k = np.arange(1, harmonics + 1)[:, None]
-    a = rng.normal(size=(harmonics, 6)) / k
-    b = rng.normal(size=(harmonics, 6)) / k
-    span = rng.uniform(0.3, 1.0, 6) * qlim  # amplitude budget per joint
+    dof = qlim.size
+    a = rng.normal(size=(harmonics, dof)) / k
+    b = rng.normal(size=(harmonics, dof)) / k
+    span = rng.uniform(0.3, 1.0, dof) * qlim  # amplitude budget per joint
     q_center = rng.uniform(-(qlim - span), qlim - span)
     traj = Fourier(q_center, a, b, 1.0 / duration)
     scale = np.minimum(span / traj.amplitude_bound, vlim / traj.velocity_bound)

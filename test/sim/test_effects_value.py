@@ -29,9 +29,9 @@ def normalised(monkeypatch) -> list[str]:
     seen: list[str] = []
     real = fx._normalised
 
-    def counting(comp, params, check):
+    def counting(comp, params, check, *dof):
         seen.append(comp.name)
-        return real(comp, params, check)
+        return real(comp, params, check, *dof)
 
     monkeypatch.setattr(fx, "_normalised", counting)
     return seen

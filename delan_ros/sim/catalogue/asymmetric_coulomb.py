@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from delan_ros.sim.catalogue.base import SIGN_SMOOTHING, ONES, ZEROS, Effect, ParamSpec, TermInputs, smooth_sign
+from delan_ros.sim.catalogue.base import SIGN_SMOOTHING, Effect, ParamSpec, TermInputs, smooth_sign
 from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.friction import negative_levels
 
@@ -38,8 +38,9 @@ class AsymmetricCoulomb(Effect):
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
         qd, flow = ctx.data.qd, ctx.tau_rb0
-        return np.stack([asymmetric_coulomb(qd, flow, ONES, ZEROS),
-                         asymmetric_coulomb(qd, flow, ZEROS, ONES)], axis=2)
+        one, zero = np.ones(qd.shape[1]), np.zeros(qd.shape[1])
+        return np.stack([asymmetric_coulomb(qd, flow, one, zero),
+                         asymmetric_coulomb(qd, flow, zero, one)], axis=2)
 
     def plausible(self, p, joints, robot) -> list[str]:
         return negative_levels(self.name, p, ("t_dir", "t_rev"), joints)

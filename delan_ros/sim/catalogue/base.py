@@ -13,14 +13,17 @@ from typing import Any, Callable, ClassVar, Mapping, Protocol
 import numpy as np
 
 SIGN_SMOOTHING = 0.01  # [rad/s]: sign(qd) ~ tanh(qd / 0.01) (CONTRACT section 6)
-ONES = np.ones(6)
-ZEROS = np.zeros(6)
 
 EffectParams = Mapping[str, Any]
 #: Order of application (CONTRACT section 6 / :func:`delan_ros.sim.effects.apply_effects`).
 STAGES = ("model", "torque", "gain", "current", "timing")
 #: How the diagnosis fits an effect (see :class:`Effect`).
 FITS = ("linear", "gain", "delay", "given", "none")
+
+
+def _joints(p: EffectParams) -> int:
+    """Joint count of an effect's per-joint parameters (each a (dof,) array); 1 when it has none."""
+    return max((np.size(v) for v in p.values() if np.ndim(v) == 1), default=1)
 
 
 def smooth_sign(qd: np.ndarray) -> np.ndarray:
@@ -34,7 +37,8 @@ class ParamSpec:
 
     Attributes:
         name: key in the effect's parameter dict (and in the diagnose report).
-        kind: ``"joint"`` (6 values, one per joint), ``"scalar"`` (one float) or ``"vec3"`` (3 values).
+        kind: ``"joint"`` (one value per joint of the robot), ``"scalar"`` (one float), ``"vec3"``
+            (3 values) or ``"vec6"`` (6 values, e.g. an inertia [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]).
         unit: SI unit as text.
         default: value used when the parameter is omitted; None = required.
     """
@@ -44,9 +48,9 @@ class ParamSpec:
     unit: str
     default: Any = None
 
-    @property
-    def size(self) -> int:
-        return {"joint": 6, "scalar": 1, "vec3": 3}[self.kind]
+    def size(self, dof: int) -> int:
+        """Number of values for a robot of ``dof`` joints."""
+        return {"joint": dof, "scalar": 1, "vec3": 3, "vec6": 6}[self.kind]
 
 
 @dataclass
@@ -231,7 +235,7 @@ class Effect:
     def slope(self, p: EffectParams) -> np.ndarray:
         """Friction effects: the largest d torque / d qd (6,) [N m s/rad] (closed-loop stiffness
         check of explicit integration). Default 0."""
-        return np.zeros(6)
+        return np.zeros(_joints(p))
 
     def start_state(self, p: EffectParams) -> np.ndarray:
         """Stateful effects: the state (6,) at the start of a trajectory."""
@@ -279,7 +283,7 @@ class Effect:
     def identifiable(self, ctx: FitContext, noise: np.ndarray) -> np.ndarray:
         """Joints (6,) where the diagnosis may fit it at all (``noise``: (6,) noise std [A]).
         Default: every joint."""
-        return np.ones(6, dtype=bool)
+        return np.ones(np.shape(ctx.data.q)[1], dtype=bool)
 
     def shape_ok(self, theta: np.ndarray | None) -> np.ndarray:
         """Joints (6,) where fitted per-joint parameters ``theta`` (6, k; None for effects without

@@ -29,7 +29,7 @@ class CoulombFriction(Effect):
         return np.max([np.abs(p[k]) for k in ("c",)], axis=0) / SIGN_SMOOTHING
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
-        return coulomb_friction(ctx.data.qd, np.ones(6))[:, :, None]
+        return coulomb_friction(ctx.data.qd, np.ones(ctx.data.qd.shape[1]))[:, :, None]
 
     def plausible(self, p, joints, robot) -> list[str]:
         return negative_levels(self.name, p, ("c",), joints)

@@ -27,7 +27,7 @@ class CurrentOffset(Effect):
         return current_offset(p["offset"], n)
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
-        return np.ones((len(ctx.data), 6, 1))
+        return np.ones((len(ctx.data), np.shape(ctx.data.q)[1], 1))
 
     def plausible(self, p, joints, robot) -> list[str]:
         rated = np.asarray(robot.params.max_torque, dtype=float) / np.asarray(robot.drive_gain)

@@ -95,7 +95,7 @@ class FrictionMemory(Effect):
         return friction_memory(x.q, p["c"], p["x0"])
 
     def start_state(self, p: EffectParams) -> np.ndarray:
-        return np.zeros(6)
+        return np.zeros_like(p["c"])
 
     def advance(self, state, q_from, q_to, p) -> np.ndarray:
         return dahl_step(state, np.asarray(q_to) - np.asarray(q_from), p["c"], p["x0"])
@@ -104,14 +104,14 @@ class FrictionMemory(Effect):
         if nonlinear is None:
             raise ValueError("friction_memory columns need x0")
         q = ctx.data.q
-        out = np.zeros((q.shape[0], 6, 1))
+        out = np.zeros((q.shape[0], q.shape[1], 1))
         for idx in ctx.data.segments():  # F = 0 at the start of each recording
-            out[idx, :, 0] = friction_memory(q[idx], np.ones(6), nonlinear)
+            out[idx, :, 0] = friction_memory(q[idx], np.ones(q.shape[1]), nonlinear)
         return out
 
     def report(self, ctx, fit, mask):
         th = fit.theta[self.name]
-        x0 = np.broadcast_to(np.asarray(fit.searched[self.name], dtype=float), (6,)).copy()
+        x0 = np.broadcast_to(np.asarray(fit.searched[self.name], dtype=float), th.shape[:1]).copy()
         return {"c": np.where(mask, th[:, 0], 0.0), "x0": x0}
 
     def merge(self, base, delta):

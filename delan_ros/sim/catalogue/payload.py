@@ -82,7 +82,7 @@ class Payload(Effect):
     name = "payload"
     acts_on = "model"
     params = (ParamSpec("mass", "scalar", "kg"), ParamSpec("com", "vec3", "m", (0.0, 0.0, 0.0)),
-              ParamSpec("inertia", "joint", "kg m^2", (0.0,) * 6))
+              ParamSpec("inertia", "vec6", "kg m^2", (0.0,) * 6))
     per_joint = False
     lookalikes = ("gravity_tilt", "drive_gain_error", "rotor_inertia")
     tell_apart = {"gravity_tilt": "record several wrist orientations",

@@ -27,7 +27,7 @@ class RotorInertia(Effect):
         return np.asarray(p["inertia"], dtype=float)
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
-        return rotor_inertia(ctx.data.qdd, np.ones(6))[:, :, None]
+        return rotor_inertia(ctx.data.qdd, np.ones(ctx.data.qdd.shape[1]))[:, :, None]
 
     def plausible(self, p, joints, robot) -> list[str]:
         bad = [j for j in joints if p["inertia"][j] < 0]

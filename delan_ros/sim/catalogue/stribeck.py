@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from delan_ros.sim.catalogue.base import SIGN_SMOOTHING, ONES, ZEROS, Effect, ParamSpec, TermInputs
+from delan_ros.sim.catalogue.base import SIGN_SMOOTHING, Effect, ParamSpec, TermInputs
 from delan_ros.sim.catalogue.base import EffectParams
 from delan_ros.sim.catalogue.base import smooth_sign
 from delan_ros.sim.catalogue.friction import negative_levels
@@ -46,7 +46,8 @@ class Stribeck(Effect):
         if nonlinear is None:
             raise ValueError("stribeck columns need v_s")
         qd = ctx.data.qd
-        return np.stack([stribeck(qd, ONES, ZEROS, nonlinear), stribeck(qd, ZEROS, ONES, nonlinear)],
+        one, zero = np.ones(qd.shape[1]), np.zeros(qd.shape[1])
+        return np.stack([stribeck(qd, one, zero, nonlinear), stribeck(qd, zero, one, nonlinear)],
                         axis=2)
 
     def shape_ok(self, theta: np.ndarray | None) -> np.ndarray:

@@ -32,7 +32,7 @@ class ViscousFriction(Effect):
         return np.abs(p["b"])
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
-        return viscous_friction(ctx.data.qd, np.ones(6))[:, :, None]
+        return viscous_friction(ctx.data.qd, np.ones(ctx.data.qd.shape[1]))[:, :, None]
 
     def plausible(self, p, joints, robot) -> list[str]:
         return negative_levels(self.name, p, ("b",), joints)
