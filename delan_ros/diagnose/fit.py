@@ -407,17 +407,17 @@ def merge_effects(base: EffectsLike, delta: Mapping[str, Mapping[str, Any]], *, 
     combine as rigid bodies, tilts as rotations, drive gains replace the base ones.
     ``check=False``: fitted changes outside an effect's domain (a negative payload mass) are kept
     for the plausibility check instead of raising. The result is the one new :class:`Effects` of a
-    fit (the fitted values validated once, here)."""
+    fit (the fitted values validated once, here), for the joint count of ``base``."""
     base = as_effects(base)
     out: dict[str, Any] = {k: dict(v) for k, v in base.items()}
-    for name, params in Effects.from_dict(delta, base.catalogue, check=check).items():
+    for name, params in Effects.from_dict(delta, base.catalogue, check=check, dof=base.dof).items():
         merged = base.component(name).merge(out[name], params) if name in out else dict(params)
         if merged is None:
             out.pop(name, None)
         else:
             out[name] = merged
     # the changes were checked above (unless check=False); merged in-domain values stay in it
-    return Effects.from_dict(out, base.catalogue, check=False)
+    return Effects.from_dict(out, base.catalogue, check=False, dof=base.dof)
 
 
 def predict_effects(ctx: Context, effects: EffectsLike) -> np.ndarray:

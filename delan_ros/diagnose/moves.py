@@ -259,7 +259,7 @@ def regrow_together(sel: Selector, order: list[Accepted]) -> tuple[list[Accepted
             off = sc.sse(predict_fit(sel.ctx, fit, drop=(name,), joint=j))
             size = sel.config.min_size_more if sel.ctx.component(name).every_joint else None
             ok = sel.joint_tests(off, sse, size)[0][j]
-            ok &= bool(sel.ctx.component(name).shape_ok(fit.theta.get(name))[j])
+            ok &= bool(sel.ctx.component(name).shape_ok(fit.theta.get(name), sel.dof)[j])
             if ok:
                 gained.append(name)
         only = np.zeros(sel.dof, dtype=bool)

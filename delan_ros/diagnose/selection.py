@@ -172,7 +172,7 @@ class Selector:
                 tvals = np.zeros(self.dof)
                 for n in names:
                     sig_n, t_n = self.own_joints(fit, [n], sse)
-                    sig_n &= self.ctx.component(n).shape_ok(fit.theta.get(n))  # a Stribeck hump: s > c
+                    sig_n &= self.ctx.component(n).shape_ok(fit.theta.get(n), self.dof)  # a Stribeck hump: s > c
                     parts[n] = joints[n] & sig_n
                     tvals = np.maximum(tvals, np.where(parts[n], t_n, 0.0))
                 if not any(parts[n].any() for n in names):

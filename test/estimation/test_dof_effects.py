@@ -1,15 +1,19 @@
 """The effect catalogue takes its joint count from the robot (issue 21 point 4): on a 4-joint chain
 (the first four links of the UR10e, as in ``test/estimation/test_dof.py``) per-joint effect
-parameters are 4 values, currents and torques (N, 4); 6 values are refused with a clear error."""
+parameters are 4 values, currents and torques (N, 4); 6 values are refused with a clear error; the
+diagnosis finds an effect on such a chain."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
+from delan_ros.diagnose import diagnose
+from delan_ros.diagnose.data import DiagnoseData
+from delan_ros.diagnose.report import markdown_summary, report_dict
 from delan_ros.models.overlay_model import OverlayModel
 from delan_ros.sim.closed_loop import run_closed_loop
-from delan_ros.sim.effects import Effects, motor_response
+from delan_ros.sim.effects import Effects, apply_effects, motor_response
 from delan_ros.sim.trajectories import random_fourier
 from .test_dof import N_JOINTS, four_joint_arm
 
@@ -57,3 +61,27 @@ def test_six_values_on_a_four_joint_chain_are_refused() -> None:
     with pytest.raises(ValueError, match="built for 6 joints .*viscous_friction.b.* robot of 4 joints"):
         motor_response(robot, q, q, q, Effects.from_dict(six))  # validated for the UR arms
     assert motor_response(robot, q, q, q, Effects.none()).current.shape == (3, N_JOINTS)
+
+
+def test_the_diagnosis_finds_an_effect_on_a_four_joint_chain() -> None:
+    robot = four_joint_arm()
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 20.0, 0.01)
+    true = {"viscous_friction": {"b": [0.0, 5.0, 0.0, 0.0]}}
+    parts = []
+    for k in range(2):
+        q, qd, qdd = random_fourier(robot.params, 20.0, rng).evaluate(t)
+        current = apply_effects(robot, q, qd, qdd, true) + rng.normal(0.0, 0.01, q.shape)
+        parts.append((q, qd, qdd, current, np.full(t.size, k)))
+    q, qd, qdd, current, trajectory = (np.concatenate([p[m] for p in parts]) for m in range(5))
+    stamps = np.round(np.concatenate([t, t]) * 1e9).astype(np.int64)
+    data = DiagnoseData(q=q, qd=qd, qdd=qdd, current=current, stamps=stamps, trajectory=trajectory,
+                        rate_hz=100.0)
+    result = diagnose(robot, data)
+    assert [f.effect for f in result.findings] == ["viscous_friction"]
+    found = result.findings[0]
+    assert list(found.joints) == [1]
+    assert np.shape(found.parameters["b"]) == (N_JOINTS,)
+    assert abs(found.parameters["b"][1] - 5.0) < 0.1
+    summary = markdown_summary(report_dict(result))
+    assert "| | J0 | J1 | J2 | J3 | mean |" in summary

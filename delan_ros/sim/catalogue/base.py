@@ -285,11 +285,11 @@ class Effect:
         Default: every joint."""
         return np.ones(np.shape(ctx.data.q)[1], dtype=bool)
 
-    def shape_ok(self, theta: np.ndarray | None) -> np.ndarray:
-        """Joints (6,) where fitted per-joint parameters ``theta`` (6, k; None for effects without
-        linear parameters) have the effect's shape (a Stribeck hump needs breakaway above the
-        Coulomb level); default every joint."""
-        return np.ones(6, dtype=bool)
+    def shape_ok(self, theta: np.ndarray | None, dof: int) -> np.ndarray:
+        """Joints (dof,) where fitted per-joint parameters ``theta`` (dof, k; None for effects
+        without linear parameters) have the effect's shape (a Stribeck hump needs breakaway above
+        the Coulomb level); default every joint."""
+        return np.ones(dof, dtype=bool)
 
     def counterpart(self, fit: FittedChange) -> FittedChange | None:
         """A fit of the same form (a :class:`delan_ros.diagnose.fit.Fit` to refit from, its

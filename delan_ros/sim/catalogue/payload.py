@@ -47,12 +47,12 @@ def payload_params(robot: Any, first: np.ndarray) -> dict[str, Any]:
 
 
 def regressor(ctx: Any) -> np.ndarray:
-    """Flange-body columns (N, 6, 10) of the joint torque regressor [N m], Pinocchio order, of the
+    """Flange-body columns (N, dof, 10) of the joint torque regressor [N m], Pinocchio order, of the
     context's base model (cached)."""
     def build() -> np.ndarray:
         d = ctx.data
-        out = np.empty((len(d), 6, 10))
         model = ctx.base_model().model
+        out = np.empty((len(d), model.nv, 10))
         data = model.createData()
         for k in range(len(d)):
             out[k] = pin.computeJointTorqueRegressor(model, data, d.q[k], d.qd[k], d.qdd[k])[:, -10:]
@@ -61,12 +61,12 @@ def regressor(ctx: Any) -> np.ndarray:
 
 
 def gravity_regressor(ctx: Any) -> np.ndarray:
-    """(N, 6, 4, 3): the flange body's gravity-load regressor columns (mass, first moment) [N m]
+    """(N, dof, 4, 3): the flange body's gravity-load regressor columns (mass, first moment) [N m]
     per unit gravity along base x, y, z (the load is linear in the gravity vector), cached."""
     def build() -> np.ndarray:
         d = ctx.data
-        out = np.empty((len(d), 6, 4, 3))
         model = pin.Model(ctx.base_model().model)  # a copy: its gravity is set below
+        out = np.empty((len(d), model.nv, 4, 3))
         data = model.createData()
         zero = np.zeros(model.nv)
         for k, axis in enumerate(np.eye(3)):
@@ -106,18 +106,18 @@ class Payload(Effect):
 
     def correction(self, ctx, theta, others) -> np.ndarray:
         """The point mass's rotational inertia, and its gravity load under a fitted tilt."""
-        n = len(ctx.data)
+        n, dof = np.shape(ctx.data.q)
         cols = ctx.cached(("payload_inertia_columns",), lambda: np.ascontiguousarray(
-            regressor(ctx)[:, :, 4:]).reshape(n * 6, 6))
-        out = (cols @ point_mass_inertia(theta)).reshape(n, 6)
+            regressor(ctx)[:, :, 4:]).reshape(n * dof, 6))  # 6 inertia parameters per joint row
+        out = (cols @ point_mass_inertia(theta)).reshape(n, dof)
         if others.get("gravity_tilt") is not None:
             tilt = tilt_params(others["gravity_tilt"])
             if tilt is not None:
                 g = ctx.base_model().gravity_vector
                 change = tilted_gravity(g, tilt["angle_rad"], tilt["axis"]) - g
                 load = ctx.cached(("payload_gravity_rows",), lambda: np.ascontiguousarray(
-                    gravity_regressor(ctx)).reshape(n * 24, 3))
-                out = out + ((load @ change).reshape(n * 6, 4) @ np.asarray(theta[:4])).reshape(n, 6)
+                    gravity_regressor(ctx)).reshape(n * dof * 4, 3))
+                out = out + ((load @ change).reshape(n * dof, 4) @ np.asarray(theta[:4])).reshape(n, dof)
         return out / ctx.g0
 
     def valid_change(self, base, delta) -> bool:

@@ -50,9 +50,9 @@ class Stribeck(Effect):
         return np.stack([stribeck(qd, one, zero, nonlinear), stribeck(qd, zero, one, nonlinear)],
                         axis=2)
 
-    def shape_ok(self, theta: np.ndarray | None) -> np.ndarray:
+    def shape_ok(self, theta: np.ndarray | None, dof: int) -> np.ndarray:
         if theta is None:
-            return np.ones(6, dtype=bool)
+            return np.ones(dof, dtype=bool)
         return np.asarray(theta)[:, 1] > np.asarray(theta)[:, 0]  # a hump: breakaway s above c
 
     def report(self, ctx, fit, mask):
