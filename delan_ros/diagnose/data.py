@@ -164,5 +164,5 @@ def noise_floor(data: DiagnoseData) -> np.ndarray:
         i = data.current[idx]
         if i.shape[0] >= 3:
             parts.append(i[1:-1] - 0.5 * (i[:-2] + i[2:]))
-    diff = np.concatenate(parts) if parts else np.zeros((1, 6))
+    diff = np.concatenate(parts) if parts else np.zeros((1, data.current.shape[1]))
     return np.mean(diff ** 2, axis=0) / 1.5

@@ -35,19 +35,19 @@ class Fit:
     """Fitted effects (deltas on top of the context's base model).
 
     Attributes:
-        joints: effect -> (6,) bool mask of the joints it acts on (all True for shared effects).
-        theta: effect -> per-joint (6, k) parameters (0 off the mask) or shared (k,) parameters.
-        kappa: (6,) g_base / g_true (1 without a gain effect: the component's ``fit = "gain"``).
+        joints: effect -> (dof,) bool mask of the joints it acts on (all True for shared effects).
+        theta: effect -> per-joint (dof, k) parameters (0 off the mask) or shared (k,) parameters.
+        kappa: (dof,) g_base / g_true (1 without a gain effect: the component's ``fit = "gain"``).
         delay: added delay [s] (total = base delay + delay).
         searched: effect -> its searched nonlinear parameter (the component's ``search``: the
             Stribeck velocity, the Dahl length), a float, or the base model's value.
-        pred: (N, 6) predicted current [A] of the fitted model (all samples).
+        pred: (N, dof) predicted current [A] of the fitted model (all samples).
         train_loss: weighted sum of squared errors on the fit part.
     """
 
     joints: dict[str, np.ndarray]
+    kappa: np.ndarray  # (dof,): sized by the robot, no default
     theta: dict[str, np.ndarray] = field(default_factory=dict)
-    kappa: np.ndarray = field(default_factory=lambda: np.ones(6))
     delay: float = 0.0
     searched: dict[str, Any] = field(default_factory=dict)
     pred: np.ndarray | None = None

@@ -21,7 +21,8 @@ stage by stage:
    first value before the first stamp).
 
 The model changes of step 1 make a new model; the caller's robot model is never changed. Per-joint parameters are
-6 numbers (a single number is broadcast to all joints); see :mod:`delan_ros.sim.catalogue`.
+one number per joint of the robot (``robot.dof``; a single number is broadcast to all joints); see
+:mod:`delan_ros.sim.catalogue`.
 """
 
 from __future__ import annotations

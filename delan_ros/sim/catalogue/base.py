@@ -59,10 +59,10 @@ class TermInputs:
 
     Attributes:
         robot: nominal :class:`~delan_ros.robot.model.RobotModel`.
-        q, qd, qdd: (N, 6) joint states.
-        tau_flow: (N, 6) nominal rigid-body torque deciding the power flow (asymmetric Coulomb).
+        q, qd, qdd: (N, dof) joint states.
+        tau_flow: (N, dof) nominal rigid-body torque deciding the power flow (asymmetric Coulomb).
         wrench: (N, 6) environment wrench on the flange (tool0) or None.
-        state: stateful effects' states (name -> (6,) array) held over one closed-loop step; None
+        state: stateful effects' states (name -> (dof,) array) held over one closed-loop step; None
             in open loop (the rows of q are then one trajectory in sample order).
     """
 
@@ -229,38 +229,38 @@ class Effect:
         raise NotImplementedError
 
     def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
-        """``torque`` effects: the torque (N, 6) [N m] it adds."""
+        """``torque`` effects: the torque (N, dof) [N m] it adds."""
         raise NotImplementedError
 
     def slope(self, p: EffectParams) -> np.ndarray:
-        """Friction effects: the largest d torque / d qd (6,) [N m s/rad] (closed-loop stiffness
+        """Friction effects: the largest d torque / d qd (dof,) [N m s/rad] (closed-loop stiffness
         check of explicit integration). Default 0."""
         return np.zeros(_joints(p))
 
     def start_state(self, p: EffectParams) -> np.ndarray:
-        """Stateful effects: the state (6,) at the start of a trajectory."""
+        """Stateful effects: the state (dof,) at the start of a trajectory."""
         raise NotImplementedError
 
     def advance(self, state: np.ndarray, q_from: np.ndarray, q_to: np.ndarray,
                 p: EffectParams) -> np.ndarray:
-        """Stateful effects: the state (6,) after the joints moved from ``q_from`` to ``q_to``."""
+        """Stateful effects: the state (dof,) after the joints moved from ``q_from`` to ``q_to``."""
         raise NotImplementedError
 
     def armature(self, p: EffectParams) -> np.ndarray | None:
-        """Its reflected inertia (6,) [kg m^2] on the diagonal of the mass matrix (the closed loop's
+        """Its reflected inertia (dof,) [kg m^2] on the diagonal of the mass matrix (the closed loop's
         ABA armature, the overlay model's H), or None (default): not an inertia."""
         return None
 
     def gain(self, p: EffectParams) -> np.ndarray:
-        """``gain`` effects: the true drive gains (6,) [N m/A]."""
+        """``gain`` effects: the true drive gains (dof,) [N m/A]."""
         raise NotImplementedError
 
     def current(self, p: EffectParams, n: int) -> np.ndarray:
-        """``current`` effects: the current (n, 6) [A] it adds."""
+        """``current`` effects: the current (n, dof) [A] it adds."""
         raise NotImplementedError
 
     def delay(self, current: np.ndarray, stamps: np.ndarray, p: EffectParams) -> np.ndarray:
-        """``timing`` effects: the measured currents (N, 6) of the true ones."""
+        """``timing`` effects: the measured currents (N, dof) of the true ones."""
         raise NotImplementedError
 
     def lag(self, p: EffectParams) -> float:
@@ -269,19 +269,19 @@ class Effect:
 
     # -- diagnosis ---------------------------------------------------------------------------
     def columns(self, ctx: FitContext, nonlinear: float | None = None) -> np.ndarray:
-        """``linear`` effects: regressor columns (N, 6, k) per unit parameter, *torque* units for
+        """``linear`` effects: regressor columns (N, dof, k) per unit parameter, *torque* units for
         torque / model effects (the context divides by the gain), current units otherwise.
         ``ctx``: a :class:`delan_ros.diagnose.terms.Context`."""
         raise NotImplementedError
 
     def correction(self, ctx: FitContext, theta: np.ndarray, others: dict[str, np.ndarray]
                    ) -> np.ndarray | None:
-        """Exact minus linear current (N, 6) at ``theta`` (nonlinear effects, and interactions with
+        """Exact minus linear current (N, dof) at ``theta`` (nonlinear effects, and interactions with
         the ``others`` fitted with it: effect -> its theta), or None."""
         return None
 
     def identifiable(self, ctx: FitContext, noise: np.ndarray) -> np.ndarray:
-        """Joints (6,) where the diagnosis may fit it at all (``noise``: (6,) noise std [A]).
+        """Joints (dof,) where the diagnosis may fit it at all (``noise``: (dof,) noise std [A]).
         Default: every joint."""
         return np.ones(np.shape(ctx.data.q)[1], dtype=bool)
 
