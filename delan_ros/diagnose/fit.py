@@ -35,19 +35,19 @@ class Fit:
     """Fitted effects (deltas on top of the context's base model).
 
     Attributes:
-        joints: effect -> (6,) bool mask of the joints it acts on (all True for shared effects).
-        theta: effect -> per-joint (6, k) parameters (0 off the mask) or shared (k,) parameters.
-        kappa: (6,) g_base / g_true (1 without a gain effect: the component's ``fit = "gain"``).
+        joints: effect -> (dof,) bool mask of the joints it acts on (all True for shared effects).
+        theta: effect -> per-joint (dof, k) parameters (0 off the mask) or shared (k,) parameters.
+        kappa: (dof,) g_base / g_true (1 without a gain effect: the component's ``fit = "gain"``).
         delay: added delay [s] (total = base delay + delay).
         searched: effect -> its searched nonlinear parameter (the component's ``search``: the
             Stribeck velocity, the Dahl length), a float, or the base model's value.
-        pred: (N, 6) predicted current [A] of the fitted model (all samples).
+        pred: (N, dof) predicted current [A] of the fitted model (all samples).
         train_loss: weighted sum of squared errors on the fit part.
     """
 
     joints: dict[str, np.ndarray]
+    kappa: np.ndarray  # (dof,): sized by the robot, no default
     theta: dict[str, np.ndarray] = field(default_factory=dict)
-    kappa: np.ndarray = field(default_factory=lambda: np.ones(6))
     delay: float = 0.0
     searched: dict[str, Any] = field(default_factory=dict)
     pred: np.ndarray | None = None
@@ -165,8 +165,8 @@ class _Solver:
         # equations are assembled joint by joint (A^T A = sum_j G_j^T G_j).
         shared: list[np.ndarray] = []  # (n_rows, 6) each
         layout: list[tuple[str, int, int]] = []  # (effect, joint or -1, parameter index)
-        own: list[list[np.ndarray]] = [[] for _ in range(6)]  # per joint: (n_rows,) columns
-        own_index: list[list[int]] = [[] for _ in range(6)]
+        own: list[list[np.ndarray]] = [[] for _ in range(ctx.robot.dof)]  # per joint: (n_rows,) columns
+        own_index: list[list[int]] = [[] for _ in range(ctx.robot.dof)]
         own_layout: list[tuple[str, int, int]] = []
         for name, cols, mask in blocks:
             shifted = ctx.shifted_columns(name, searched.get(name) if ctx.component(name).search else None,
@@ -206,7 +206,7 @@ class _Solver:
             # Gauss-Newton in kappa: i ~ kappa_bar (fixed + X theta) + dkappa t_bar + o.
             ata = np.zeros((n_par, n_par))
             atb = np.zeros(n_par)
-            for j in range(6):
+            for j in range(ctx.robot.dof):
                 cols_j = own[j] + [col[:, j] for col in shared]
                 if not cols_j:
                     continue
@@ -264,7 +264,7 @@ def _bounded_solve(ata: np.ndarray, atb: np.ndarray, lower: np.ndarray) -> np.nd
 
 
 def _zeros(name: str, cols: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    return np.zeros(cols.shape[2]) if mask is None else np.zeros((6, cols.shape[2]))
+    return np.zeros(cols.shape[2]) if mask is None else np.zeros(cols.shape[1:])
 
 
 def _line_search(loss: Callable[[float], float], lo: float, hi: float, n_grid: int,
@@ -331,7 +331,7 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
     solver = _Solver(ctx, split, joints)
     theta = {k: v.copy() for k, v in (init.theta if init else {}).items() if k in joints}
     gain_name, delay_name = _of_fit(ctx, joints, "gain"), _of_fit(ctx, joints, "delay")
-    kappa = init.kappa.copy() if init is not None and gain_name is not None else np.ones(6)
+    kappa = init.kappa.copy() if init is not None and gain_name is not None else np.ones(ctx.robot.dof)
     delay = init.delay if init is not None and delay_name is not None else 0.0
     searched: dict[str, Any] = {}  # effect -> its searched parameter (the base model's is kept)
     from_base: set[str] = set()
@@ -407,17 +407,17 @@ def merge_effects(base: EffectsLike, delta: Mapping[str, Mapping[str, Any]], *, 
     combine as rigid bodies, tilts as rotations, drive gains replace the base ones.
     ``check=False``: fitted changes outside an effect's domain (a negative payload mass) are kept
     for the plausibility check instead of raising. The result is the one new :class:`Effects` of a
-    fit (the fitted values validated once, here)."""
+    fit (the fitted values validated once, here), for the joint count of ``base``."""
     base = as_effects(base)
     out: dict[str, Any] = {k: dict(v) for k, v in base.items()}
-    for name, params in Effects.from_dict(delta, base.catalogue, check=check).items():
+    for name, params in Effects.from_dict(delta, base.catalogue, check=check, dof=base.dof).items():
         merged = base.component(name).merge(out[name], params) if name in out else dict(params)
         if merged is None:
             out.pop(name, None)
         else:
             out[name] = merged
     # the changes were checked above (unless check=False); merged in-domain values stay in it
-    return Effects.from_dict(out, base.catalogue, check=False)
+    return Effects.from_dict(out, base.catalogue, check=False, dof=base.dof)
 
 
 def predict_effects(ctx: Context, effects: EffectsLike) -> np.ndarray:

@@ -13,14 +13,17 @@ from typing import Any, Callable, ClassVar, Mapping, Protocol
 import numpy as np
 
 SIGN_SMOOTHING = 0.01  # [rad/s]: sign(qd) ~ tanh(qd / 0.01) (CONTRACT section 6)
-ONES = np.ones(6)
-ZEROS = np.zeros(6)
 
 EffectParams = Mapping[str, Any]
 #: Order of application (CONTRACT section 6 / :func:`delan_ros.sim.effects.apply_effects`).
 STAGES = ("model", "torque", "gain", "current", "timing")
 #: How the diagnosis fits an effect (see :class:`Effect`).
 FITS = ("linear", "gain", "delay", "given", "none")
+
+
+def _joints(p: EffectParams) -> int:
+    """Joint count of an effect's per-joint parameters (each a (dof,) array); 1 when it has none."""
+    return max((np.size(v) for v in p.values() if np.ndim(v) == 1), default=1)
 
 
 def smooth_sign(qd: np.ndarray) -> np.ndarray:
@@ -34,7 +37,8 @@ class ParamSpec:
 
     Attributes:
         name: key in the effect's parameter dict (and in the diagnose report).
-        kind: ``"joint"`` (6 values, one per joint), ``"scalar"`` (one float) or ``"vec3"`` (3 values).
+        kind: ``"joint"`` (one value per joint of the robot), ``"scalar"`` (one float), ``"vec3"``
+            (3 values) or ``"vec6"`` (6 values, e.g. an inertia [Ixx, Iyy, Izz, Ixy, Ixz, Iyz]).
         unit: SI unit as text.
         default: value used when the parameter is omitted; None = required.
     """
@@ -44,9 +48,9 @@ class ParamSpec:
     unit: str
     default: Any = None
 
-    @property
-    def size(self) -> int:
-        return {"joint": 6, "scalar": 1, "vec3": 3}[self.kind]
+    def size(self, dof: int) -> int:
+        """Number of values for a robot of ``dof`` joints."""
+        return {"joint": dof, "scalar": 1, "vec3": 3, "vec6": 6}[self.kind]
 
 
 @dataclass
@@ -55,10 +59,10 @@ class TermInputs:
 
     Attributes:
         robot: nominal :class:`~delan_ros.robot.model.RobotModel`.
-        q, qd, qdd: (N, 6) joint states.
-        tau_flow: (N, 6) nominal rigid-body torque deciding the power flow (asymmetric Coulomb).
+        q, qd, qdd: (N, dof) joint states.
+        tau_flow: (N, dof) nominal rigid-body torque deciding the power flow (asymmetric Coulomb).
         wrench: (N, 6) environment wrench on the flange (tool0) or None.
-        state: stateful effects' states (name -> (6,) array) held over one closed-loop step; None
+        state: stateful effects' states (name -> (dof,) array) held over one closed-loop step; None
             in open loop (the rows of q are then one trajectory in sample order).
     """
 
@@ -225,38 +229,38 @@ class Effect:
         raise NotImplementedError
 
     def torque(self, x: TermInputs, p: EffectParams) -> np.ndarray:
-        """``torque`` effects: the torque (N, 6) [N m] it adds."""
+        """``torque`` effects: the torque (N, dof) [N m] it adds."""
         raise NotImplementedError
 
     def slope(self, p: EffectParams) -> np.ndarray:
-        """Friction effects: the largest d torque / d qd (6,) [N m s/rad] (closed-loop stiffness
+        """Friction effects: the largest d torque / d qd (dof,) [N m s/rad] (closed-loop stiffness
         check of explicit integration). Default 0."""
-        return np.zeros(6)
+        return np.zeros(_joints(p))
 
     def start_state(self, p: EffectParams) -> np.ndarray:
-        """Stateful effects: the state (6,) at the start of a trajectory."""
+        """Stateful effects: the state (dof,) at the start of a trajectory."""
         raise NotImplementedError
 
     def advance(self, state: np.ndarray, q_from: np.ndarray, q_to: np.ndarray,
                 p: EffectParams) -> np.ndarray:
-        """Stateful effects: the state (6,) after the joints moved from ``q_from`` to ``q_to``."""
+        """Stateful effects: the state (dof,) after the joints moved from ``q_from`` to ``q_to``."""
         raise NotImplementedError
 
     def armature(self, p: EffectParams) -> np.ndarray | None:
-        """Its reflected inertia (6,) [kg m^2] on the diagonal of the mass matrix (the closed loop's
+        """Its reflected inertia (dof,) [kg m^2] on the diagonal of the mass matrix (the closed loop's
         ABA armature, the overlay model's H), or None (default): not an inertia."""
         return None
 
     def gain(self, p: EffectParams) -> np.ndarray:
-        """``gain`` effects: the true drive gains (6,) [N m/A]."""
+        """``gain`` effects: the true drive gains (dof,) [N m/A]."""
         raise NotImplementedError
 
     def current(self, p: EffectParams, n: int) -> np.ndarray:
-        """``current`` effects: the current (n, 6) [A] it adds."""
+        """``current`` effects: the current (n, dof) [A] it adds."""
         raise NotImplementedError
 
     def delay(self, current: np.ndarray, stamps: np.ndarray, p: EffectParams) -> np.ndarray:
-        """``timing`` effects: the measured currents (N, 6) of the true ones."""
+        """``timing`` effects: the measured currents (N, dof) of the true ones."""
         raise NotImplementedError
 
     def lag(self, p: EffectParams) -> float:
@@ -265,27 +269,27 @@ class Effect:
 
     # -- diagnosis ---------------------------------------------------------------------------
     def columns(self, ctx: FitContext, nonlinear: float | None = None) -> np.ndarray:
-        """``linear`` effects: regressor columns (N, 6, k) per unit parameter, *torque* units for
+        """``linear`` effects: regressor columns (N, dof, k) per unit parameter, *torque* units for
         torque / model effects (the context divides by the gain), current units otherwise.
         ``ctx``: a :class:`delan_ros.diagnose.terms.Context`."""
         raise NotImplementedError
 
     def correction(self, ctx: FitContext, theta: np.ndarray, others: dict[str, np.ndarray]
                    ) -> np.ndarray | None:
-        """Exact minus linear current (N, 6) at ``theta`` (nonlinear effects, and interactions with
+        """Exact minus linear current (N, dof) at ``theta`` (nonlinear effects, and interactions with
         the ``others`` fitted with it: effect -> its theta), or None."""
         return None
 
     def identifiable(self, ctx: FitContext, noise: np.ndarray) -> np.ndarray:
-        """Joints (6,) where the diagnosis may fit it at all (``noise``: (6,) noise std [A]).
+        """Joints (dof,) where the diagnosis may fit it at all (``noise``: (dof,) noise std [A]).
         Default: every joint."""
-        return np.ones(6, dtype=bool)
+        return np.ones(np.shape(ctx.data.q)[1], dtype=bool)
 
-    def shape_ok(self, theta: np.ndarray | None) -> np.ndarray:
-        """Joints (6,) where fitted per-joint parameters ``theta`` (6, k; None for effects without
-        linear parameters) have the effect's shape (a Stribeck hump needs breakaway above the
-        Coulomb level); default every joint."""
-        return np.ones(6, dtype=bool)
+    def shape_ok(self, theta: np.ndarray | None, dof: int) -> np.ndarray:
+        """Joints (dof,) where fitted per-joint parameters ``theta`` (dof, k; None for effects
+        without linear parameters) have the effect's shape (a Stribeck hump needs breakaway above
+        the Coulomb level); default every joint."""
+        return np.ones(dof, dtype=bool)
 
     def counterpart(self, fit: FittedChange) -> FittedChange | None:
         """A fit of the same form (a :class:`delan_ros.diagnose.fit.Fit` to refit from, its
