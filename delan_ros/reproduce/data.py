@@ -59,7 +59,7 @@ def _sim_config(spec: dict[str, Any]) -> SimConfig:
                      noise=None if spec.get("noise", True) else NoiseModel())
 
 
-@lru_cache(maxsize=8)
+@lru_cache(maxsize=16)  # most datasets a quick run needs (about 20 with the tests) stay built in a worker
 def _load(key: str) -> Dataset:
     spec = json.loads(key)
     if spec["source"] == "sim":

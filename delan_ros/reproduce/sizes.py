@@ -16,6 +16,7 @@ class Sizes:
         duration: seconds per trajectory (paper: 8 s).
         ur5_hz / ur10e_hz: output rates of the simulated UR5 (paper 50 Hz) and UR10e (paper 500 Hz).
         transport_hz: rate of the material-transport data (paper: downsampled to 50 Hz).
+        transport_trajectories: its training recordings (None: ``trajectories``).
         epochs, batch_size, patience, max_minutes: training limits; hidden: network widths of every model.
         seeds: repeats of the training cells; fig9_repeats: repeats per data fraction.
         lambdas, magnitudes_n, factors, fractions: the grids of Figs 5, 6, 8 and 9.
@@ -33,6 +34,7 @@ class Sizes:
     ur5_hz: float = 50.0
     ur10e_hz: float = 500.0
     transport_hz: float = 50.0
+    transport_trajectories: int | None = None
     epochs: int = 150
     batch_size: int = 256
     patience: int = 15
@@ -64,16 +66,20 @@ class Sizes:
 
 HEADLINE_MINUTES = 2.0  # CPU-time cap per headline cell, so that its 94 cells fit 3 h on 2 idle cores
 FULL = Sizes("full", trajectories=200, test_trajectories=40, duration=8.0, seeds=3)
-# fewer grid points, not too little data: 40 x 6 s per training set (10k samples), so that the models
-# trained from scratch (the paper variant) can learn; about 20 CPU-min, 20 min on 2 cores (docs/reproduce.md)
-QUICK_UR5 = ("ffnn", "delan", "delan-kf", "delan-mkf")
-QUICK = Sizes("quick", trajectories=40, test_trajectories=4, duration=6.0, ur10e_hz=50.0,
-              epochs=30, batch_size=128, patience=8, max_minutes=6.0, hidden=64, fig9_repeats=1,
-              lambdas=(0.1, 1.0, 10.0), magnitudes_n=(0.0, 10.0, 50.0), fractions=(0.3, 1.0),
-              real_resample_hz=50.0, real_max_files=6, tracking_s=4.0, inference_seconds=0.2,
-              scenarios=("random_disturbance", "vibration", "push_pull"),
+# fewer grid points, not too little data: 240 moves of 4 s at 12.5 Hz per training set (10k samples). A
+# network trained from scratch (the paper variant) learns from the number of distinct moves it sees, not
+# from more samples of the same few: 40 x 6 s at 50 Hz (the same 10k samples) left them at R2 0.4-0.5
+# (docs/reproduce.md, "Why the paper-style models did not learn"); the transport task (noise, the FK net of
+# delan-mkf / mjf from scratch) gets twice the moves; every real train file at 50 Hz
+QUICK_UR5 = ("ffnn", "delan", "delan-kf")
+QUICK = Sizes("quick", trajectories=240, test_trajectories=20, duration=4.0, ur5_hz=12.5, ur10e_hz=12.5,
+              transport_hz=12.5, transport_trajectories=480, epochs=30, batch_size=128, patience=8,
+              max_minutes=2.0, cap_clock="cpu", hidden=64, fig9_repeats=1, lambdas=(0.1, 10.0),
+              magnitudes_n=(10.0, 50.0), fractions=(0.3, 1.0),
+              real_resample_hz=50.0, real_max_files=None, tracking_s=4.0, inference_seconds=0.2,
+              scenarios=("random_disturbance", "vibration"),
               models={"fig6": ("delan", "delan-kf"), "fig7": QUICK_UR5, "fig8": QUICK_UR5,
-                      "table4": ("ffnn", "delan-ffnn", "delan-mjf", "delan-mkf"), "fig9": ("ffnn", "delan-mkf"),
+                      "table4": ("ffnn", "delan-mjf", "delan-mkf"), "fig9": ("ffnn", "delan-mkf"),
                       "table5": ("delan", "delan-kf")})
 # the largest this 2-core VM allows for a few experiments in about an hour (docs/reproduce.md)
 MEDIUM = Sizes("medium", trajectories=30, test_trajectories=8, duration=6.0, ur10e_hz=50.0, epochs=40,

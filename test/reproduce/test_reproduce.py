@@ -123,6 +123,27 @@ def test_headline_preset_is_the_claim_cells_at_the_paper_sizes() -> None:
     assert base and all(set(c["tests"]) == {"test", "x20"} for c in base)  # Fig 8 at 1x and 20x
 
 
+def test_quick_preset_trades_grid_points_for_distinct_moves() -> None:
+    """Issue 22.2: every --quick training set has >= 200 distinct moves (the paper-style models trained from
+    scratch learn from the number of moves, not from more samples of a few: docs/reproduce.md), every real
+    train file, a CPU-time cap, all nine experiments on fewer grid points."""
+    assert select(None, QUICK) == list(RESULT_KEYS)
+    unique = {ResultCache("/nonexistent").key(c): c for c in grid_cells(list(RESULT_KEYS), QUICK)}
+    train = [c for c in unique.values() if c["kind"] in ("train_eval", "tracking") and c["model"] != "truth"]
+    assert len(unique) == 57 and len(train) == 36  # docs/reproduce.md, "Sizes"
+    for c in train:
+        d = c["train_data"]
+        assert c["train"]["cap_clock"] == "cpu" and c["train"]["epochs"] == QUICK.epochs == 30, c
+        if d["source"] == "sim":
+            assert d["trajectories"] >= 200 and d["trajectories"] * d["duration"] * d["rate_hz"] <= 24_000, d
+            assert all(t["trajectories"] >= 20 for t in c.get("tests", {}).values()), c
+        else:
+            assert (d["max_files"], d["resample_hz"]) == (None, 50.0)  # every file of the split
+    models = {(c["model"], c["variant"]) for c in train}
+    assert {m for m, _ in models} == {"ffnn", "delan", "delan-kf", "delan-motor", "delan-mjf", "delan-mkf"}
+    assert all((m, v) in models for m, _ in models if m != "ffnn" for v in ("ours", "paper"))
+
+
 def test_cli_refuses_an_unknown_experiment_before_starting_ray(tmp_path: Path, capsys) -> None:
     from delan_ros.cli import main
 

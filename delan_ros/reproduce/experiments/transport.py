@@ -28,7 +28,8 @@ FIG9_PAPER = {"ffnn": "stable from 90 %", "lnn": "stable from 50-70 %", "smm-c":
 
 
 def transport(sizes: Sizes, test: bool = False) -> dict[str, Any]:
-    return data.sim_spec("ur10e", trajectories=sizes.test_trajectories if test else sizes.trajectories,
+    train = sizes.transport_trajectories or sizes.trajectories
+    return data.sim_spec("ur10e", trajectories=sizes.test_trajectories if test else train,
                          duration=sizes.duration, rate_hz=sizes.transport_hz,
                          seed=TEST_SEED if test else TRAIN_SEED, scenario="transport")
 
