@@ -21,8 +21,8 @@ from delan_ros.reproduce.cache import PACKAGE, ResultCache
 # what of the repository is not shipped to a cluster's workers (they need delan_ros/ and params/)
 SHIP_EXCLUDES = [".git", ".venv", "out", "bags", "trained_models", "docs", "test", "bench", "build",
                  "install", "log", "*.mcap", "*.pt", "__pycache__"]
-# rough relative cost, so the long cells start first and the tail is short
-_COST = {"real": 5, "tracking": 3, "train_eval": 2, "inference": 1}
+REAL_TRAIN_S = 380.0  # seconds of the real UR10e train split (its rows at about 100 Hz)
+BLACKBOX_COST = 0.4  # an ffnn epoch against a DeLaN one (measured at the quick sizes: 0.7 s against 1.4-3 s)
 
 
 @dataclass
@@ -52,9 +52,17 @@ class GridStats:
                                    if self.wall_s > 0 and self.computed else None)}
 
 
-def _cost(cell: dict[str, Any]) -> int:
-    real = cell.get("train_data", {}).get("source") == "real"
-    return _COST["real"] if real else _COST.get(cell["kind"], 1)
+def _cost(cell: dict[str, Any]) -> float:
+    """Rough relative CPU cost (training samples x epochs), so the long cells start first and the tail is short."""
+    data, train = cell.get("train_data"), cell.get("train")
+    if not data or not train:  # inference, the tracking limit: no training
+        return 0.0
+    if data["source"] == "real":
+        samples = REAL_TRAIN_S * (data.get("resample_hz") or 100.0)
+    else:
+        samples = data["trajectories"] * data["duration"] * data["rate_hz"]
+    weight = BLACKBOX_COST if cell["model"] == "ffnn" else 1.0
+    return samples * train.get("data_fraction", 1.0) * train["epochs"] * weight
 
 
 def _execute(cell: dict[str, Any]) -> dict[str, Any]:

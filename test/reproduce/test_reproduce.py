@@ -126,7 +126,9 @@ def test_headline_preset_is_the_claim_cells_at_the_paper_sizes() -> None:
 def test_quick_preset_trades_grid_points_for_distinct_moves() -> None:
     """Issue 22.2: every --quick training set has >= 200 distinct moves (the paper-style models trained from
     scratch learn from the number of moves, not from more samples of a few: docs/reproduce.md), every real
-    train file, a CPU-time cap, all nine experiments on fewer grid points."""
+    train file, a CPU-time cap, all nine experiments on fewer grid points; the longest cells start first."""
+    from delan_ros.reproduce.grid import _cost
+
     assert select(None, QUICK) == list(RESULT_KEYS)
     unique = {ResultCache("/nonexistent").key(c): c for c in grid_cells(list(RESULT_KEYS), QUICK)}
     train = [c for c in unique.values() if c["kind"] in ("train_eval", "tracking") and c["model"] != "truth"]
@@ -142,6 +144,9 @@ def test_quick_preset_trades_grid_points_for_distinct_moves() -> None:
     models = {(c["model"], c["variant"]) for c in train}
     assert {m for m, _ in models} == {"ffnn", "delan", "delan-kf", "delan-motor", "delan-mjf", "delan-mkf"}
     assert all((m, v) in models for m, _ in models if m != "ffnn" for v in ("ours", "paper"))
+    order = sorted(unique.values(), key=lambda c: -_cost(c))  # the longest (most samples x epochs) first
+    assert order[0]["train_data"]["scenario"] == "transport" and order[0]["model"] != "ffnn"
+    assert {c["kind"] for c in order[-20:]} == {"inference"}
 
 
 def test_cli_refuses_an_unknown_experiment_before_starting_ray(tmp_path: Path, capsys) -> None:
