@@ -381,10 +381,10 @@ def _run_diagnose(args: argparse.Namespace) -> int:
     from delan_ros.diagnose.command import run_diagnose
     from delan_ros.diagnose.report import markdown_summary
 
-    robot = bags_robot(args.bags, args.robot)
-    _, report = run_diagnose(args.bags, robot, topics=bag_topics(args), frames=bag_frames(args),
-                             report=args.report, plots=args.plots, overlay_out=args.write_overlay,
-                             extends=args.extends, model=args.model)
+    robot = robot_params(bags_robot(args.bags, args.robot))  # resolved once, passed as a value
+    report = run_diagnose(args.bags, robot, topics=bag_topics(args), frames=bag_frames(args),
+                          report=args.report, plots=args.plots, overlay_out=args.write_overlay,
+                          extends=args.extends, model=args.model).report
     print(markdown_summary(report))
     print(f"report: {args.report}" + (f", plots: {args.plots}" if args.plots else "")
           + (f", overlay: {args.write_overlay}" if args.write_overlay else ""))

@@ -22,9 +22,9 @@ PACKAGE = Path(delan_ros.__file__).parent
 BAG = resource_dir("bags") / "ur10e_test_same_slice.mcap"
 UR10E = load_robot_params("ur10e")  # loaded here, before a test refuses loading
 
-#: modules below the CLI that get the robot as a value (diagnose/ is migrated separately)
+#: modules below the CLI that get the robot as a value
 TAKE_A_VALUE = ["data/bagreader.py", "data/datasets.py", "training/commands.py", "models/trained.py",
-                "models/bench.py"]
+                "models/bench.py", "diagnose/command.py", "diagnose/data.py"]
 RESOLVERS = {"load_robot", "load_robot_params"}
 
 
@@ -44,11 +44,11 @@ def test_lower_layers_do_not_resolve_the_robot_name(module: str) -> None:
     assert _called_names(PACKAGE / module) == [], f"{module} loads a robot by name: take the params value"
 
 
-def test_the_cli_resolves_the_robot_of_train_evaluate_import_info_simulate_calibrate() -> None:
+def test_the_cli_resolves_the_robot_of_every_verb_that_takes_one() -> None:
     source = (PACKAGE / "cli.py").read_text(encoding="utf-8")
     tree = ast.parse(source)
     handlers = {node.name: node for node in ast.walk(tree) if isinstance(node, ast.FunctionDef)}
-    for verb in ("train", "evaluate", "import", "info", "simulate", "calibrate", "replay"):
+    for verb in ("train", "evaluate", "import", "info", "simulate", "calibrate", "replay", "diagnose"):
         body = ast.unparse(handlers[f"_run_{verb}"])
         assert "robot_params(" in body, f"delan {verb} hands the robot name down"
 

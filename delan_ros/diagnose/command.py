@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -13,34 +14,41 @@ from delan_ros.diagnose.report import compare_learned, markdown_summary, report_
 from delan_ros.diagnose.pipeline import diagnose
 from delan_ros.diagnose.results import Diagnosis
 from delan_ros.diagnose.selection import DiagnoseConfig
-from delan_ros.robot.model import load_robot
+from delan_ros.robot.model import RobotModel
+from delan_ros.robot.params import RobotParams, as_robot_params
 from delan_ros.sim.effects import rigid_body_torque
 
 LOG = logging.getLogger(__name__)
 
 
-def diagnose_data(data: DiagnoseData, robot: str, *, report: str | Path | None = None,
+@dataclass(frozen=True)
+class DiagnoseRun:
+    """What one ``delan diagnose`` made: the diagnosis and its report dict (as written to ``report``)."""
+
+    diagnosis: Diagnosis
+    report: dict[str, Any]
+
+
+def diagnose_data(data: DiagnoseData, robot: RobotModel | RobotParams | str, *,
+                  report: str | Path | None = None,
                   plots: str | Path | None = None, overlay_out: str | Path | None = None,
                   extends: str | Path | None = None, model: str | Path | None = None,
-                  config: DiagnoseConfig = DiagnoseConfig()) -> tuple[Diagnosis, dict[str, Any]]:
-    """Diagnose loaded data and write the requested outputs.
-
-    Returns:
-        (diagnosis, report dict). The markdown summary goes next to the report (``.md``).
-    """
+                  config: DiagnoseConfig = DiagnoseConfig()) -> DiagnoseRun:
+    """Diagnose loaded data and write the requested outputs (the markdown summary goes next to the
+    report, ``.md``). ``robot``: the arm, resolved at the edge (a name is loaded here, once)."""
     from delan_ros.data.outputs import check_writable, markdown_beside, write_text_atomic
 
     start = time.perf_counter()
     # before the work: no report / plots without the overlay
     check_writable(report, overlay_out, markdown_beside(report) if report is not None else None)
     check_writable(plots, folder=True)
-    robot_model = load_robot(robot)
+    robot_model = robot if isinstance(robot, RobotModel) else RobotModel(as_robot_params(robot))
     base = load_overlay(extends, robot_model.name) if extends else None
     learned = None
     if model is not None:  # a bad model file fails before the work
         from delan_ros.models.inference import load_model
 
-        learned = load_model(model, robot_model.name)
+        learned = load_model(model, robot_model.params)
     dg = diagnose(robot_model, data, base=base, config=config)
     if learned is not None:
         compare_learned(dg, learned)
@@ -66,13 +74,15 @@ def diagnose_data(data: DiagnoseData, robot: str, *, report: str | Path | None =
             "extends": Path(extends).name if extends else None,
             "findings": [f.effect for f in dg.findings],
             "heldout_r2_mean": out["extended"]["r2_mean"]})
-    return dg, out
+    return DiagnoseRun(dg, out)
 
 
-def run_diagnose(paths: Sequence[str | Path], robot: str, topics: Mapping[str, str] | None = None,
-                 frames: Any = None, **kwargs: Any) -> tuple[Diagnosis, dict[str, Any]]:
+def run_diagnose(paths: Sequence[str | Path], robot: RobotParams | str,
+                 topics: Mapping[str, str] | None = None, frames: Any = None,
+                 **kwargs: Any) -> DiagnoseRun:
     """:func:`diagnose_data` of bags (or shared/data CSVs) loaded with ``load_dataset`` (``topics``:
     the bag's input topics, :func:`delan_ros.data.topic_map.topic_map`; ``frames``: how their
     wrench frame_id is read, :func:`delan_ros.data.bag_wrench.wrench_in_tool0`)."""
-    data = load_diagnose_data(paths, robot, topics, frames)
-    return diagnose_data(data, robot, **kwargs)
+    robot_model = RobotModel(as_robot_params(robot))  # once, for the data and the diagnosis
+    data = load_diagnose_data(paths, robot_model.params, topics, frames)
+    return diagnose_data(data, robot_model, **kwargs)

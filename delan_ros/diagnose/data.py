@@ -9,6 +9,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from delan_ros.robot.params import RobotParams
+
 LOG = logging.getLogger(__name__)
 
 
@@ -93,7 +95,7 @@ def from_dataset(ds: Any) -> DiagnoseData:
                         sources=[str(s) for s in getattr(ds, "sources", [])], rate_hz=rate)
 
 
-def load_diagnose_data(paths: Sequence[str | Path], robot: str,
+def load_diagnose_data(paths: Sequence[str | Path], robot: RobotParams | str,
                        topics: Mapping[str, str] | None = None, frames: Any = None
                        ) -> DiagnoseData:
     """Load bags (or the CSVs of shared/data, through the importer) with ``load_dataset``

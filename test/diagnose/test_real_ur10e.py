@@ -15,8 +15,8 @@ def unloaded(ur10e_real, tmp_path_factory):
     """Diagnosis of the two 50 s runs without payload (test_same), and its overlay."""
     out = tmp_path_factory.mktemp("real")
     runs = [ur10e_real / "identification_data" / f"ur-20_02_19_{h}harm50sec.csv" for h in (14, 15)]
-    _, report = run_diagnose(runs, "ur10e", report=out / "unloaded.json",
-                             overlay_out=out / "unloaded.yaml")
+    report = run_diagnose(runs, "ur10e", report=out / "unloaded.json",
+                          overlay_out=out / "unloaded.yaml").report
     return report, out / "unloaded.yaml"
 
 
@@ -36,7 +36,7 @@ def test_real_payload_run_reports_the_payload(ur10e_real, unloaded, tmp_path):
     assert "payload" not in load_overlay(overlay, "ur10e")
     runs = [ur10e_real / "identification_data" / f"ur-20_02_19_{h}harm50secLoad.csv"
             for h in (14, 15)]
-    _, report = run_diagnose(runs, "ur10e", report=tmp_path / "load.json", extends=overlay)
+    report = run_diagnose(runs, "ur10e", report=tmp_path / "load.json", extends=overlay).report
     assert report["findings"][0]["effect"] == "payload"
     assert 2.5 <= report["findings"][0]["parameters"]["mass"] <= 2.9
     assert report["extended"]["r2_mean"] > report["simulation"]["r2_mean"]
