@@ -35,8 +35,6 @@ class Sizes:
     ur10e_hz: float = 500.0
     transport_hz: float = 50.0
     transport_trajectories: int | None = None
-    transport_epochs: int | None = None  # the transport cells' epochs / CPU cap (None: ``epochs`` / ``max_minutes``)
-    transport_max_minutes: float | None = None
     epochs: int = 150
     batch_size: int = 256
     patience: int = 15

@@ -35,11 +35,7 @@ def transport(sizes: Sizes, test: bool = False) -> dict[str, Any]:
 
 
 def cell(model: str, variant: str, seed: int, sizes: Sizes, fraction: float = 1.0) -> dict[str, Any]:
-    extra: dict[str, Any] = {} if fraction == 1.0 else {"data_fraction": fraction}
-    if sizes.transport_epochs is not None:  # the FK nets trained from scratch need more than the UR5 cells
-        extra["epochs"] = int(sizes.transport_epochs)
-    if sizes.transport_max_minutes is not None:
-        extra["max_minutes"] = sizes.transport_max_minutes
+    extra = {} if fraction == 1.0 else {"data_fraction": fraction}
     return train_cell(model, variant, seed, transport(sizes), {"test": transport(sizes, True)}, sizes, **extra)
 
 
