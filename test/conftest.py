@@ -40,20 +40,3 @@ def ur10e_real(shared_dir: Path) -> Path:
     if not path.is_dir():
         pytest.skip("../shared/data/ur10e_real is not present")
     return path
-
-
-# Test files that serve RTDE on the loopback port 30004 (ur_rtde knows no other port): under
-# pytest-xdist they run on one worker, one after the other, so no two servers pick the same address.
-LOOPBACK_RTDE = ("test/rtde/", "test/test_own_arm_chain.py", "test/robot/test_robot_provenance.py",
-                 "test/excite/test_excite.py")
-
-
-def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Under pytest-xdist (``-n 2 --dist loadgroup``): one group per test file, so a module-scoped
-    fixture is built once, and one group for every file in :data:`LOOPBACK_RTDE`."""
-    if not config.pluginmanager.hasplugin("xdist"):
-        return
-    for item in items:
-        path = Path(str(item.path)).resolve().relative_to(REPO).as_posix()
-        group = "loopback_rtde" if path.startswith(LOOPBACK_RTDE) else path
-        item.add_marker(pytest.mark.xdist_group(group))
