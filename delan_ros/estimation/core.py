@@ -432,7 +432,7 @@ class EstimatorCore:
 
     def flange_placement(self, q: np.ndarray) -> Placement:
         """tool0's placement (position, rotation) in the base frame at ``q``."""
-        return self.robot.tool0_placement(q)
+        return self.robot.fk(q)
 
     def zero_wrench(self) -> np.ndarray:
         """The recent wrench estimate becomes its bias (ValueError when there is none yet)."""

@@ -187,10 +187,6 @@ class RobotModel:
         oMf = self.data.oMf[self.tool0_id]
         return Placement(oMf.translation.copy(), oMf.rotation.copy())
 
-    def tool0_placement(self, q: np.ndarray) -> Placement:
-        """tool0's :class:`Placement` in the base frame at ``q`` (:meth:`fk`)."""
-        return self.fk(q)
-
     def pose_zyx(self, q: np.ndarray) -> np.ndarray:
         """The paper's x = [p (3), ZYX Euler roll, pitch, yaw (3)]."""
         tool0 = self.fk(q)
