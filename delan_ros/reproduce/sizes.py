@@ -70,10 +70,11 @@ FULL = Sizes("full", trajectories=200, test_trajectories=40, duration=8.0, seeds
 # network trained from scratch (the paper variant) learns from the number of distinct moves it sees, not
 # from more samples of the same few: 40 x 6 s at 50 Hz (the same 10k samples) left them at R2 0.4-0.5
 # (docs/reproduce.md, "Why the paper-style models did not learn"); the transport task (noise, the FK net of
-# delan-mkf / mjf from scratch) gets twice the moves; every real train file at 50 Hz
+# delan-mkf / mjf from scratch) gets four times the moves (at 480 paper-style delan-mkf overfits its
+# pose loss: R2 0.771; at 960 0.821, docs/reproduce.md); every real train file at 50 Hz
 QUICK_UR5 = ("ffnn", "delan", "delan-kf")
 QUICK = Sizes("quick", trajectories=240, test_trajectories=20, duration=4.0, ur5_hz=12.5, ur10e_hz=12.5,
-              transport_hz=12.5, transport_trajectories=480, epochs=30, batch_size=128, patience=8,
+              transport_hz=12.5, transport_trajectories=960, epochs=30, batch_size=128, patience=8,
               max_minutes=2.0, cap_clock="cpu", hidden=64, fig9_repeats=1, lambdas=(0.1, 10.0),
               magnitudes_n=(10.0, 50.0), fractions=(0.3, 1.0),
               real_resample_hz=50.0, real_max_files=None, tracking_s=4.0, inference_seconds=0.2,
