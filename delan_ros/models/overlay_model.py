@@ -10,7 +10,13 @@ functions as ``delan simulate --effects`` and ``delan diagnose --extends``:
   motor torque ``drive_gain * o`` so that ``current = tau / drive_gain`` holds, as for every model;
 - ``drive_gain`` is the gain of ``drive_gain_error`` when the overlay has one, else the nominal gain;
 - ``external_wrench`` needs no parameter (the wrench input always enters as ``-J^T F``) and
-  ``time_delay`` is not applied sample by sample (named in ``not_applied``).
+  ``time_delay`` is not applied sample by sample (named in ``not_applied``);
+- a *stateful* effect (``friction_memory``, Dahl) is carried causally as by the trained models
+  (:class:`~delan_ros.models.trained.TrainedModel`): the rows of one ``predict`` call and successive
+  calls are consecutive samples of one motion (the estimator core's streaming and its replay), the
+  state is integrated along them by the component's own :meth:`~delan_ros.sim.catalogue.base.Effect.path_state`
+  (the catalogue's one Dahl integral) and :meth:`OverlayModel.reset_state` (the core calls it on
+  every gap) starts again at the component's start state.
 
 Each of these is decided by the components' hooks (stage, ``armature``, ``wrench_term``), not by name.
 """
@@ -66,10 +72,34 @@ class OverlayModel:
         offset = sum((comp.current(p, 1)[0] for comp, p in fx.in_stage("current")), np.zeros(dof))
         self._offset_torque = self.drive_gain * np.asarray(offset, dtype=float).reshape(dof)
         self.not_applied = tuple(comp.name for comp, _ in fx.in_stage("timing"))
+        self._memory = [(comp, p) for comp, p in self._torque_effects.in_stage("torque") if comp.stateful]
+        self.reset_state()
+
+    @property
+    def stateful(self) -> bool:
+        """True when predictions depend on the motion history (call :meth:`reset_state` between runs)."""
+        return bool(self._memory)
+
+    def reset_state(self) -> None:
+        """Forget the motion history (the stateful effects restart at their start state)."""
+        self._q_prev: np.ndarray | None = None
+        self._state_prev: dict[str, np.ndarray | None] = {comp.name: None for comp, _ in self._memory}
+
+    def _states(self, q: np.ndarray) -> dict[str, np.ndarray] | None:
+        """The stateful effects' states (N, dof) at the rows of q, continuing the stored history."""
+        if not self._memory:
+            return None
+        out = {}
+        for comp, p in self._memory:
+            out[comp.name] = comp.path_state(self._state_prev[comp.name], self._q_prev, q, p)
+            self._state_prev[comp.name] = out[comp.name][-1].copy()
+        self._q_prev = q[-1].copy()
+        return out
 
     def predict(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                 wrench: np.ndarray | None = None) -> Prediction:
-        """Currents and torque split for (dof,) or (N, dof) inputs (wrench: env on flange, tool0)."""
+        """Currents and torque split for (dof,) or (N, dof) inputs (wrench: env on flange, tool0);
+        the rows continue the stored motion history (see the module doc)."""
         from delan_ros.sim.effects import motor_response
 
         rm = self.robot_model
@@ -80,7 +110,7 @@ class OverlayModel:
         H = nom["H"] + np.diag(self._rotor)[None]
         c, g = nom["c"], nom["g"]
         tau_inertial = np.einsum("nij,nj->ni", H, qdd)
-        tau_torque = motor_response(rm, q, qd, qdd, self._torque_effects).tau
+        tau_torque = motor_response(rm, q, qd, qdd, self._torque_effects, state=self._states(q)).tau
         tau_rb = np.einsum("nij,nj->ni", nom["H"], qdd) + c + g
         friction = tau_torque - tau_rb + self._offset_torque
         tau_external = np.zeros((n, rm.dof)) if wrench is None else -rm.wrench_torque_batch(q, wrench)

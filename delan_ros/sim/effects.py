@@ -347,7 +347,8 @@ def apply_effects(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndar
 
 def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
                    effects: EffectsLike, *, wrench: np.ndarray | None = None,
-                   stamps: np.ndarray | None = None) -> MotorResponse:
+                   stamps: np.ndarray | None = None,
+                   state: Mapping[str, np.ndarray] | None = None) -> MotorResponse:
     """Motor currents [A] and torques of joint states under the active effects, in the order of the
     module doc.
 
@@ -358,6 +359,8 @@ def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.nda
         wrench: (N, 6) environment wrench on the flange, tool0 [N, N m]; required by and used only
             with a wrench term (the component's ``wrench_term``).
         stamps: (N,) int64 stamps [ns]; required by the ``timing`` effects.
+        state: the stateful effects' states per row (name -> (N, dof), :meth:`Effect.path_state`)
+            of a caller that carries them (the overlay model); None: integrated along the rows.
     """
     single = np.ndim(q) == 1
     q = _rows(q, "q", robot.dof)
@@ -376,7 +379,7 @@ def motor_response(robot: RobotModel, q: np.ndarray, qd: np.ndarray, qdd: np.nda
     changed = bool(norm.in_stage("model"))
     flow = changed and any(comp.needs_flow for comp, _ in torque)
     x = TermInputs(robot, q, qd, qdd, tau_flow=robot.rnea_batch(q, qd, qdd) if flow else tau_rb,
-                   wrench=None if wrench is None else _rows(wrench, "wrench", 6, n))
+                   wrench=None if wrench is None else _rows(wrench, "wrench", 6, n), state=state)
     tau = tau_rb + torque_terms(norm, x)
 
     gains = norm.in_stage("gain")

@@ -105,3 +105,55 @@ def test_memory_found_on_its_joints_and_coulomb_stays_coulomb():
     found = {f.effect: f for f in diagnose(robot, rec.data).findings}
     assert set(found) == {"coulomb_friction"}, [(f.effect, f.joints) for f in found.values()]
     assert found["coulomb_friction"].joints == [0, 3]
+
+
+def _held(qd: np.ndarray, samples: int) -> np.ndarray:
+    """(N, 6) True where a joint has stood still (qd == 0) for at least ``samples`` samples."""
+    still = (qd == 0.0).astype(int)
+    run = np.zeros_like(still)
+    for k in range(still.shape[0]):
+        run[k] = (run[k - 1] + 1) * still[k] if k else still[k]
+    return run >= samples
+
+
+def test_overlay_with_memory_carries_the_dahl_state_in_the_estimator_core(tmp_path):
+    """An overlay with friction_memory as the estimator's model (issue 19 point 3, overlays): the
+    Dahl state is carried causally sample by sample, streaming == batch (replay), reset on gaps.
+    Data from the independent generator (its own backward-Euler Dahl, per-joint x0)."""
+    from delan_ros.estimation.core import EstimatorConfig, EstimatorCore
+    from delan_ros.estimation.sync import SyncedSample
+    from delan_ros.models.inference import load_model
+
+    x0 = np.array([0.01, 0.004, 0.01, 0.01, 0.012, 0.01])
+    truth = {"friction_memory": {"c": C, "x0": x0}}
+    rec = indgen.record("ur10e", truth, 7, rate=100.0, duration=16.0, n_traj=1, family="ptp")
+    d = rec.data
+    path = write_overlay(tmp_path / "unit.yaml", "ur10e", Effects.from_dict(truth))
+    model = load_model(path, robot="ur10e")
+    cfg = EstimatorConfig(latency_samples=0, rate_hz=100.0)
+    core = EstimatorCore(model, cfg)
+    streamed = np.array([core.process(SyncedSample(int(d.stamps[k]), d.q[k], d.qd[k], d.current[k],
+                                                   "motor_currents", None)).predicted_current
+                         for k in range(len(d.stamps))])
+    # at rest (0.2 s after a stop: the causal acceleration has settled) the held friction is
+    # predicted: the error is the noise (0.02 A), not the held level c / gain (0.3 / 0.1 A)
+    held = _held(d.qd, 20)
+    err = np.sqrt((((streamed - d.current) ** 2) * held).sum(0) / np.maximum(held.sum(0), 1))
+    level = C / model.drive_gain
+    print("standstill current RMSE [A]:", err.round(4), "held levels [A]:", level.round(3))
+    assert held[:, [1, 4]].sum(0).min() > 200
+    assert np.all(err[[1, 4]] < 2.0 * rec.noise), err
+    # replay (the batch path) == streaming; with a gap the state restarts, as on each part offline
+    batch = EstimatorCore(model, cfg).process_batch(d.stamps, d.q, d.qd, d.current)
+    np.testing.assert_allclose(batch.predicted_current, streamed, atol=1e-9)
+    stamps = d.stamps.copy()
+    stamps[800:] += 500_000_000  # a 0.5 s gap: the estimator restarts there
+    gapped = EstimatorCore(model, cfg).process_batch(stamps, d.q, d.qd, d.current)
+    offline = []
+    for a, b in ((0, 800), (800, len(stamps))):
+        model.reset_state()
+        offline.append(model.predict(d.q[a:b], d.qd[a:b], gapped.qdd[a:b]).current)
+    np.testing.assert_allclose(gapped.predicted_current, np.concatenate(offline), atol=1e-9)
+    model.reset_state()
+    carried = model.predict(d.q, d.qd, gapped.qdd).current  # the state carried across the gap
+    assert np.abs(carried[800:805, [1, 4]] - gapped.predicted_current[800:805, [1, 4]]).max() > 0.05

@@ -62,8 +62,9 @@ class TermInputs:
         q, qd, qdd: (N, dof) joint states.
         tau_flow: (N, dof) nominal rigid-body torque deciding the power flow (asymmetric Coulomb).
         wrench: (N, 6) environment wrench on the flange (tool0) or None.
-        state: stateful effects' states (name -> (dof,) array) held over one closed-loop step; None
-            in open loop (the rows of q are then one trajectory in sample order).
+        state: stateful effects' states (name -> (dof,) array held over one closed-loop step, or
+            (N, dof), one per row, carried by a streaming model); None in open loop (the rows of q
+            are then one trajectory in sample order).
     """
 
     robot: Any
@@ -245,6 +246,17 @@ class Effect:
                 p: EffectParams) -> np.ndarray:
         """Stateful effects: the state (dof,) after the joints moved from ``q_from`` to ``q_to``."""
         raise NotImplementedError
+
+    def path_state(self, state: np.ndarray | None, q_from: np.ndarray | None, q: np.ndarray,
+                   p: EffectParams) -> np.ndarray:
+        """Stateful effects: the states (N, dof) at the consecutive rows of ``q`` (N, dof), continuing
+        from ``state`` at ``q_from`` (None: q[0] starts a trajectory at :meth:`start_state`).
+        Default: :meth:`advance` row by row."""
+        out = np.empty(np.shape(q))
+        for k, q_k in enumerate(np.asarray(q, dtype=float)):
+            state = self.start_state(p) if q_from is None else self.advance(state, q_from, q_k, p)
+            out[k], q_from = state, q_k
+        return out
 
     def armature(self, p: EffectParams) -> np.ndarray | None:
         """Its reflected inertia (dof,) [kg m^2] on the diagonal of the mass matrix (the closed loop's

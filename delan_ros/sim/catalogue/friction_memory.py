@@ -100,6 +100,16 @@ class FrictionMemory(Effect):
     def advance(self, state, q_from, q_to, p) -> np.ndarray:
         return dahl_step(state, np.asarray(q_to) - np.asarray(q_from), p["c"], p["x0"])
 
+    def path_state(self, state, q_from, q, p) -> np.ndarray:
+        """F (N, dof) along the rows of q, continuing from F = ``state`` at ``q_from`` (the one
+        integral, :func:`friction_memory`; :func:`dahl_step` for a single streamed sample)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        if q_from is None:
+            return friction_memory(q, p["c"], p["x0"])
+        if q.shape[0] == 1:
+            return dahl_step(np.asarray(state, dtype=float), q[0] - q_from, p["c"], p["x0"])[None]
+        return friction_memory(np.vstack([q_from, q]), p["c"], p["x0"], f0=state)[1:]
+
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
         if nonlinear is None:
             raise ValueError("friction_memory columns need x0")
