@@ -122,6 +122,7 @@ class Step:
     kappa: np.ndarray  # (6,) drive-gain factor
     pred: np.ndarray | None  # (N, 6) predicted currents on all samples (only when asked for)
     loss: float  # weighted training loss
+    joint_loss: np.ndarray | None = None  # (6,) its share per joint (the per-joint searches)
 
 
 class _Solver:
@@ -206,20 +207,28 @@ class _Solver:
             # Gauss-Newton in kappa: i ~ kappa_bar (fixed + X theta) + dkappa t_bar + o.
             ata = np.zeros((n_par, n_par))
             atb = np.zeros(n_par)
+            per_joint = []  # (joint, its parameters, G_j^T G_j, G_j^T b_j)
             for j in range(ctx.robot.dof):
                 cols_j = own[j] + [col[:, j] for col in shared]
                 if not cols_j:
                     continue
                 idx = np.array([n_shared + k for k in own_index[j]] + list(range(n_shared)), dtype=int)
                 g = np.column_stack(cols_j) * self.w[j]
-                ata[np.ix_(idx, idx)] += g.T @ g
-                atb[idx] += g.T @ (target[:, j] * self.w[j])
+                gtg, gtb = g.T @ g, g.T @ (target[:, j] * self.w[j])
+                ata[np.ix_(idx, idx)] += gtg
+                atb[idx] += gtb
+                per_joint.append((j, idx, gtg, gtb))
             ridge = 1e-10 * np.trace(ata) / n_par + 1e-12
             x = _bounded_solve(ata + ridge * np.eye(n_par), atb, _lower_bounds(ctx, layout))
             if linearised:
+                joint_loss = np.sum((target * self.w) ** 2, axis=0)
+                for j, idx, gtg, gtb in per_joint:
+                    xj = x[idx]
+                    joint_loss[j] += float(xj @ gtg @ xj) - 2.0 * float(xj @ gtb)
                 b2 = float(np.sum((target * self.w) ** 2))
                 return Step(theta={}, kappa=kappa, pred=None,
-                            loss=max(b2 - 2.0 * float(x @ atb) + float(x @ ata @ x), 0.0))
+                            loss=max(b2 - 2.0 * float(x @ atb) + float(x @ ata @ x), 0.0),
+                            joint_loss=np.maximum(joint_loss, 0.0))
         for name, cols, mask in blocks + current_blocks:
             new_theta[name] = _zeros(name, cols, mask)
         for value, (name, j, p) in zip(x, layout):
@@ -233,9 +242,10 @@ class _Solver:
         total = new_kappa * _torque_sum(ctx, blocks, new_theta, joints, base=self.fixed)
         total = _block_sum(current_blocks, new_theta, total)
         pred_rows = shift(total, d_total, rows) + ctx.o0
-        loss = float(np.sum(((pred_rows - self.meas) * self.w) ** 2))
+        weighted = ((pred_rows - self.meas) * self.w) ** 2
         pred = shift(total, d_total) + ctx.o0 if full else None
-        return Step(theta=new_theta, kappa=new_kappa, pred=pred, loss=loss)
+        return Step(theta=new_theta, kappa=new_kappa, pred=pred, loss=float(np.sum(weighted)),
+                    joint_loss=weighted.sum(axis=0))
 
 
 def _lower_bounds(ctx: Context, layout: list[tuple[str, int, int]]) -> np.ndarray:
@@ -286,13 +296,106 @@ def _line_search(loss: Callable[[float], float], lo: float, hi: float, n_grid: i
     return float(back(min(best)[1]))
 
 
-def _quantized(value: float, quantum: float | None) -> float:
+def _quantized(value: Any, quantum: float | None) -> Any:
     """``value`` rounded to a log grid of ``quantum`` (relative step; None: unchanged), so that a
     search revisits the same values and their cached columns."""
     if quantum is None:
-        return float(value)
+        return value if np.ndim(value) else float(value)
     step = np.log1p(quantum)
-    return float(np.exp(np.round(np.log(value) / step) * step))
+    out = np.exp(np.round(np.log(value) / step) * step)
+    return out if np.ndim(value) else float(out)
+
+
+def _per_joint_search(ctx: Context, name: str) -> bool:
+    """Whether effect ``name``'s searched parameter has one value per joint (its ParamSpec kind)."""
+    comp = ctx.component(name)
+    return any(p.name == comp.search and p.kind == "joint" for p in comp.params)
+
+
+def _search_joints(ctx: Context, solver: _Solver, name: str, mask: np.ndarray,
+                   searched: Mapping[str, Any], delay: float, kappa: np.ndarray,
+                   theta: Mapping[str, np.ndarray], init: Fit | None) -> np.ndarray:
+    """The per-joint searched parameter of ``name`` (dof,): each joint of ``mask`` (but those the
+    base model fixes, :meth:`Effect.search_kept`) minimises its own share of the linearised loss,
+    all of them in one search (:func:`_line_search_joints`); a global log grid for a joint new to
+    the effect, a local bracket around an accepted joint's value."""
+    comp = ctx.component(name)
+    start = np.asarray(searched[name], dtype=float)
+    free = mask.copy()
+    if name in ctx.base:
+        free &= ~comp.search_kept(ctx.base[name])
+    lo, hi = (np.full(start.size, v, dtype=float) for v in comp.search_range)
+    accepted = np.zeros(start.size, dtype=bool)
+    if init is not None and name in init.joints and init.searched.get(name) is not None:
+        accepted = free & np.asarray(init.joints[name], dtype=bool)
+    lo[accepted] = np.maximum(lo[accepted], start[accepted] / 1.5)
+    hi[accepted] = np.minimum(hi[accepted], start[accepted] * 1.5)
+    n_grid = 3 if np.all(accepted[free]) else 10
+    quantum = comp.search_quantum
+
+    def loss(values: np.ndarray) -> np.ndarray:
+        trial = {**searched, name: _quantized(values, quantum)}
+        return solver.step(delay, trial, kappa, theta, linearised=True).joint_loss
+
+    found = _line_search_joints(loss, start, free, lo, hi, n_grid)
+    return np.where(free, _quantized(found, quantum), start)
+
+
+def _line_search_joints(loss: Callable[[np.ndarray], np.ndarray], start: np.ndarray,
+                        free: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_grid: int) -> np.ndarray:
+    """:func:`_line_search` (log scale) of every joint in ``free`` at once: ``loss(values (dof,))``
+    gives the per-joint losses, each joint's value moves on its own grid on [lo_j, hi_j] and its
+    own golden sections; the joints outside ``free`` stay at ``start``."""
+    if not np.any(free):
+        return start.copy()
+    joints = np.flatnonzero(free)
+    grid = np.log(lo)[None] + np.linspace(0.0, 1.0, n_grid)[:, None] * np.log(hi / lo)[None]
+
+    def at(x: np.ndarray) -> np.ndarray:
+        return loss(np.where(free, np.exp(x), start))
+
+    values = np.array([at(g) for g in grid])  # (n_grid, dof)
+    best = [[(float(values[k, j]), float(grid[k, j])) for k in range(n_grid)] for j in range(start.size)]
+    brackets = []  # per basin rank: (a, b) per joint
+    for rank in range(2):
+        a, b, any_rival = grid[0].copy(), grid[-1].copy(), False
+        for j in joints:
+            v = values[:, j]
+            minima = [k for k in range(n_grid) if (k == 0 or v[k] <= v[k - 1])
+                      and (k == n_grid - 1 or v[k] <= v[k + 1])]
+            ranked = sorted(minima, key=lambda k: v[k])
+            near = 0.1 * (float(np.max(v)) - float(v[ranked[0]]))
+            k = ranked[0]
+            if rank == 1 and len(ranked) > 1 and v[ranked[1]] - v[ranked[0]] <= near:
+                k, any_rival = ranked[1], True
+            a[j], b[j] = grid[max(k - 1, 0), j], grid[min(k + 1, n_grid - 1), j]
+        if rank == 0 or any_rival:
+            brackets.append((a, b))
+    for a, b in brackets:
+        for f, x in _golden_joints(at, a, b):
+            for j in joints:
+                best[j].append((float(f[j]), float(x[j])))
+    out = start.copy()
+    for j in joints:
+        out[j] = float(np.exp(min(best[j])[1]))
+    return out
+
+
+def _golden_joints(loss: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray,
+                   steps: int = 10) -> list[tuple[np.ndarray, np.ndarray]]:
+    """:func:`_golden` on per-joint intervals [a_j, b_j] at once (``loss`` gives per-joint losses):
+    its last two (losses, x) pairs."""
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = loss(c), loss(d)
+    for _ in range(steps):
+        left = fc < fd
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        new = np.where(left, b - ratio * (b - a), a + ratio * (b - a))
+        f_new = loss(new)
+        c, d = np.where(left, new, d), np.where(left, c, new)
+        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
+    return [(fc, c), (fd, d)]
 
 
 def _golden(loss: Callable[[float], float], a: float, b: float, steps: int = 10
@@ -335,18 +438,26 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
     delay = init.delay if init is not None and delay_name is not None else 0.0
     searched: dict[str, Any] = {}  # effect -> its searched parameter (the base model's is kept)
     from_base: set[str] = set()
+    dof = ctx.robot.dof
     for name in joints:
         comp = ctx.component(name)
         if comp.search is None:
             continue
         base_value = ctx.base.get(name, {}).get(comp.search)
-        if base_value is not None:
-            searched[name] = base_value
-            from_base.add(name)
-        elif init is not None and init.searched.get(name) is not None:
+        if init is not None and init.searched.get(name) is not None:
             searched[name] = init.searched[name]
         else:
             searched[name] = comp.search_default
+        if _per_joint_search(ctx, name):
+            searched[name] = np.broadcast_to(np.asarray(searched[name], dtype=float), (dof,)).copy()
+            if base_value is not None:  # the base's value where the base holds the effect
+                kept = comp.search_kept(ctx.base[name])
+                searched[name][kept] = np.asarray(base_value, dtype=float)[kept]
+                if np.all(kept | ~joints[name]):
+                    from_base.add(name)
+        elif base_value is not None:
+            searched[name] = base_value
+            from_base.add(name)
     iterative = any(ctx.component(k).fit == "gain" or ctx.component(k).iterative for k in joints)
     n_outer = 6 if iterative else 1
     result = None
@@ -364,6 +475,10 @@ def fit_model(ctx: Context, joints: Mapping[str, np.ndarray], split: Split, *,
                 delay = _line_search(lambda d: solver.step(d, searched, kappa, theta,
                                                            linearised=True).loss, lo, hi, n_grid)
             for name in [n for n in searched if n in search and n not in from_base]:
+                if _per_joint_search(ctx, name):
+                    searched[name] = _search_joints(ctx, solver, name, joints[name], searched,
+                                                    delay, kappa, theta, init)
+                    continue
                 lo, hi = ctx.component(name).search_range
                 n_grid = 10
                 if init is not None and name in init.joints and init.searched.get(name) is not None:

@@ -113,6 +113,9 @@ class Context:
     def columns(self, name: str, v_s: Any = None) -> np.ndarray:
         """Regressor columns (N, 6, k) of a linear effect; per-joint effects act on their own joint
         (``v_s``: the component's searched parameter, a float or per joint)."""
+        if np.ndim(v_s):  # one value per joint: many combinations, so only the latest are kept
+            return self.cached(((name, "per joint"), _key(v_s)), lambda: self._build(name, v_s),
+                               keep=16)
         key = (name, _key(v_s))
         if key not in self._cache:
             self._cache[key] = self._build(name, v_s)

@@ -266,10 +266,13 @@ def random_effect(name: str, rng: np.random.Generator, robot: str, probe: Record
         j = _joints(rng)
         c = _sized(rng, rms(sgn / gain), j, noise, 6.0, 30.0)
         return {"c": c, "s": c * rng.uniform(1.8, 3.0, 6), "v_s": float(rng.uniform(0.05, 0.2))}, j
-    if name == "friction_memory":  # held +-c at standstill: sized by c / gain, one x0 per case
+    if name == "friction_memory":  # held +-c at standstill: sized by c / gain, x0 per joint
         j = _joints(rng)
-        x0 = float(np.exp(rng.uniform(np.log(0.002), np.log(0.03))))
-        return {"c": _sized(rng, 1.0 / gain, j, noise, 6.0, 30.0), "x0": np.full(6, x0)}, j
+        x0 = np.full(6, float(np.exp(rng.uniform(np.log(0.002), np.log(0.03)))))
+        c = _sized(rng, 1.0 / gain, j, noise, 6.0, 30.0)
+        # the further joints' own x0 drawn after c: the first joint's x0 and every c as before
+        x0[j[1:]] = np.exp(rng.uniform(np.log(0.002), np.log(0.03), len(j) - 1))
+        return {"c": c, "x0": x0}, j
     if name == "rotor_inertia":
         j = _joints(rng)
         return {"inertia": _sized(rng, rms(d.qdd / gain), j, noise)}, j

@@ -88,7 +88,8 @@ def test_overlay_round_trip_and_merge():
                                apply_effects(robot, q, zero, zero, effects), atol=1e-9)
     merged = merge_effects(effects, {"friction_memory": {"c": np.full(6, 0.5), "x0": np.full(6, 0.1)}})
     np.testing.assert_allclose(merged["friction_memory"]["c"], C + 0.5)
-    np.testing.assert_allclose(merged["friction_memory"]["x0"], 0.004)
+    # x0 per joint: the base's where it holds memory, the change's where the change adds it
+    np.testing.assert_allclose(merged["friction_memory"]["x0"], np.where(C > 0, 0.004, 0.1))
 
 
 def test_memory_found_on_its_joints_and_coulomb_stays_coulomb():
@@ -105,6 +106,37 @@ def test_memory_found_on_its_joints_and_coulomb_stays_coulomb():
     found = {f.effect: f for f in diagnose(robot, rec.data).findings}
     assert set(found) == {"coulomb_friction"}, [(f.effect, f.joints) for f in found.values()]
     assert found["coulomb_friction"].joints == [0, 3]
+
+
+def test_x0_found_per_joint_and_carried_by_the_overlay(tmp_path):
+    """CONTRACT section 6: x0 [rad] x6. Two joints with memory of different lengths (the
+    independent generator): each joint's x0 found (one shared x0 gave 0.019 rad on both)."""
+    robot = load_robot("ur10e")
+    x0 = np.array([0.01, 0.003, 0.01, 0.01, 0.02, 0.01])
+    truth = {"friction_memory": {"c": C, "x0": x0}}
+    rec = indgen.record("ur10e", truth, 5, rate=100.0, duration=40.0, family="ptp")
+    result = diagnose(robot, rec.data)
+    found = {f.effect: f for f in result.findings}
+    assert set(found) == {"friction_memory"}, [(f.effect, f.joints) for f in found.values()]
+    memory = found["friction_memory"]
+    print("x0 found [mrad]:", (np.asarray(memory.parameters["x0"]) * 1e3).round(2), "c:",
+          np.asarray(memory.parameters["c"]).round(3))
+    assert memory.joints == [1, 4]
+    np.testing.assert_allclose(memory.parameters["x0"][[1, 4]], x0[[1, 4]], rtol=0.15)
+    np.testing.assert_allclose(memory.parameters["c"][[1, 4]], C[[1, 4]], rtol=0.05)
+    # carried by the overlay, joint by joint
+    back = load_overlay(write_overlay(tmp_path / "unit.yaml", "ur10e", result.effects), "ur10e")
+    np.testing.assert_allclose(back["friction_memory"]["x0"][[1, 4]], memory.parameters["x0"][[1, 4]],
+                               rtol=1e-6)
+    # extending an overlay that holds memory on joint 1 only: joint 4's x0 is searched, joint 1's kept
+    base = {"friction_memory": {"c": np.where(np.arange(6) == 1, C, 0.0), "x0": np.full(6, 0.01)}}
+    base["friction_memory"]["x0"][1] = 0.003
+    result = diagnose(robot, rec.data, base=base)
+    assert [(f.effect, f.joints) for f in result.findings] == [("friction_memory", [4])]
+    merged = result.effects["friction_memory"]
+    np.testing.assert_allclose(merged["c"][[1, 4]], C[[1, 4]], rtol=0.05)
+    assert merged["x0"][1] == 0.003
+    np.testing.assert_allclose(merged["x0"][4], x0[4], rtol=0.15)
 
 
 def _held(qd: np.ndarray, samples: int) -> np.ndarray:

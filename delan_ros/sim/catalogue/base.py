@@ -324,6 +324,12 @@ class Effect:
         total mass >= 0). Default: always."""
         return True
 
+    def search_kept(self, base: EffectParams) -> np.ndarray:
+        """Per-joint searched parameters (ParamSpec kind ``joint``): the joints (dof,) on which a
+        base model holding this effect fixes the value (the diagnosis searches the others).
+        Default: every joint."""
+        return np.ones(_joints(base), dtype=bool)
+
     def merge(self, base: EffectParams, delta: EffectParams) -> EffectParams | None:
         """The base model's parameters extended by a fitted change (None: the effect cancels).
         Default: every parameter adds up."""

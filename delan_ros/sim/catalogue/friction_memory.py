@@ -111,12 +111,24 @@ class FrictionMemory(Effect):
         return friction_memory(np.vstack([q_from, q]), p["c"], p["x0"], f0=state)[1:]
 
     def columns(self, ctx, nonlinear=None) -> np.ndarray:
+        """F at c = 1 (N, dof, 1) with the Dahl lengths ``nonlinear`` (one per joint, or one for
+        all); each joint's column is built once per length (the diagnosis searches them per joint)."""
         if nonlinear is None:
             raise ValueError("friction_memory columns need x0")
         q = ctx.data.q
+        x0 = np.broadcast_to(np.asarray(nonlinear, dtype=float), q.shape[1:])
         out = np.zeros((q.shape[0], q.shape[1], 1))
+        for j in range(q.shape[1]):
+            out[:, j, 0] = ctx.cached((("friction_memory", j), round(float(x0[j]), 12)),
+                                      lambda: self._unit_column(ctx, j, float(x0[j])), keep=48)
+        return out
+
+    @staticmethod
+    def _unit_column(ctx, j: int, x0: float) -> np.ndarray:
+        q = ctx.data.q[:, j]
+        out = np.zeros(q.shape[0])
         for idx in ctx.data.segments():  # F = 0 at the start of each recording
-            out[idx, :, 0] = friction_memory(q[idx], np.ones(q.shape[1]), nonlinear)
+            out[idx] = _unit_path(np.diff(q[idx]), x0, 0.0)
         return out
 
     def report(self, ctx, fit, mask):
@@ -124,8 +136,14 @@ class FrictionMemory(Effect):
         x0 = np.broadcast_to(np.asarray(fit.searched[self.name], dtype=float), th.shape[:1]).copy()
         return {"c": np.where(mask, th[:, 0], 0.0), "x0": x0}
 
+    def search_kept(self, base) -> np.ndarray:
+        """A base model's x0 is kept where it holds memory friction (c > 0); searched elsewhere."""
+        return np.asarray(base["c"], dtype=float) > 0
+
     def merge(self, base, delta):
-        return {"c": base["c"] + delta["c"], "x0": base["x0"]}
+        """Levels add; x0 is the base's where the base holds memory friction, else the change's."""
+        return {"c": base["c"] + delta["c"],
+                "x0": np.where(self.search_kept(base), base["x0"], delta["x0"])}
 
     def plausible(self, p, joints, robot) -> list[str]:
         out = negative_levels(self.name, p, ("c",), joints)
