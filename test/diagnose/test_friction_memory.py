@@ -176,7 +176,7 @@ def test_overlay_with_memory_carries_the_dahl_state_in_the_estimator_core(tmp_pa
     assert held[:, [1, 4]].sum(0).min() > 200
     assert np.all(err[[1, 4]] < 2.0 * rec.noise), err
     # replay (the batch path) == streaming; with a gap the state restarts, as on each part offline
-    batch = EstimatorCore(model, cfg).process_batch(d.stamps, d.q, d.qd, d.current)
+    batch = EstimatorCore(model, cfg).process_batch(d.stamps, d.q, d.qd, d.current, chunk=333)
     np.testing.assert_allclose(batch.predicted_current, streamed, atol=1e-9)
     stamps = d.stamps.copy()
     stamps[800:] += 500_000_000  # a 0.5 s gap: the estimator restarts there
