@@ -88,7 +88,8 @@ def test_overlay_round_trip_and_merge():
                                apply_effects(robot, q, zero, zero, effects), atol=1e-9)
     merged = merge_effects(effects, {"friction_memory": {"c": np.full(6, 0.5), "x0": np.full(6, 0.1)}})
     np.testing.assert_allclose(merged["friction_memory"]["c"], C + 0.5)
-    np.testing.assert_allclose(merged["friction_memory"]["x0"], 0.004)
+    # x0 per joint: the base's where it holds memory, the change's where the change adds it
+    np.testing.assert_allclose(merged["friction_memory"]["x0"], np.where(C > 0, 0.004, 0.1))
 
 
 def test_memory_found_on_its_joints_and_coulomb_stays_coulomb():
@@ -105,3 +106,86 @@ def test_memory_found_on_its_joints_and_coulomb_stays_coulomb():
     found = {f.effect: f for f in diagnose(robot, rec.data).findings}
     assert set(found) == {"coulomb_friction"}, [(f.effect, f.joints) for f in found.values()]
     assert found["coulomb_friction"].joints == [0, 3]
+
+
+def test_x0_found_per_joint_and_carried_by_the_overlay(tmp_path):
+    """CONTRACT section 6: x0 [rad] x6. Two joints with memory of different lengths (the
+    independent generator): each joint's x0 found (one shared x0 gave 0.019 rad on both)."""
+    robot = load_robot("ur10e")
+    x0 = np.array([0.01, 0.003, 0.01, 0.01, 0.02, 0.01])
+    truth = {"friction_memory": {"c": C, "x0": x0}}
+    rec = indgen.record("ur10e", truth, 5, rate=100.0, duration=40.0, family="ptp")
+    result = diagnose(robot, rec.data)
+    found = {f.effect: f for f in result.findings}
+    assert set(found) == {"friction_memory"}, [(f.effect, f.joints) for f in found.values()]
+    memory = found["friction_memory"]
+    print("x0 found [mrad]:", (np.asarray(memory.parameters["x0"]) * 1e3).round(2), "c:",
+          np.asarray(memory.parameters["c"]).round(3))
+    assert memory.joints == [1, 4]
+    np.testing.assert_allclose(memory.parameters["x0"][[1, 4]], x0[[1, 4]], rtol=0.15)
+    np.testing.assert_allclose(memory.parameters["c"][[1, 4]], C[[1, 4]], rtol=0.05)
+    # carried by the overlay, joint by joint
+    back = load_overlay(write_overlay(tmp_path / "unit.yaml", "ur10e", result.effects), "ur10e")
+    np.testing.assert_allclose(back["friction_memory"]["x0"][[1, 4]], memory.parameters["x0"][[1, 4]],
+                               rtol=1e-6)
+    # extending an overlay that holds memory on joint 1 only: joint 4's x0 is searched, joint 1's kept
+    base = {"friction_memory": {"c": np.where(np.arange(6) == 1, C, 0.0), "x0": np.full(6, 0.01)}}
+    base["friction_memory"]["x0"][1] = 0.003
+    result = diagnose(robot, rec.data, base=base)
+    assert [(f.effect, f.joints) for f in result.findings] == [("friction_memory", [4])]
+    merged = result.effects["friction_memory"]
+    np.testing.assert_allclose(merged["c"][[1, 4]], C[[1, 4]], rtol=0.05)
+    assert merged["x0"][1] == 0.003
+    np.testing.assert_allclose(merged["x0"][4], x0[4], rtol=0.15)
+
+
+def _held(qd: np.ndarray, samples: int) -> np.ndarray:
+    """(N, 6) True where a joint has stood still (qd == 0) for at least ``samples`` samples."""
+    still = (qd == 0.0).astype(int)
+    run = np.zeros_like(still)
+    for k in range(still.shape[0]):
+        run[k] = (run[k - 1] + 1) * still[k] if k else still[k]
+    return run >= samples
+
+
+def test_overlay_with_memory_carries_the_dahl_state_in_the_estimator_core(tmp_path):
+    """An overlay with friction_memory as the estimator's model (issue 19 point 3, overlays): the
+    Dahl state is carried causally sample by sample, streaming == batch (replay), reset on gaps.
+    Data from the independent generator (its own backward-Euler Dahl, per-joint x0)."""
+    from delan_ros.estimation.core import EstimatorConfig, EstimatorCore
+    from delan_ros.estimation.sync import SyncedSample
+    from delan_ros.models.inference import load_model
+
+    x0 = np.array([0.01, 0.004, 0.01, 0.01, 0.012, 0.01])
+    truth = {"friction_memory": {"c": C, "x0": x0}}
+    rec = indgen.record("ur10e", truth, 7, rate=100.0, duration=16.0, n_traj=1, family="ptp")
+    d = rec.data
+    path = write_overlay(tmp_path / "unit.yaml", "ur10e", Effects.from_dict(truth))
+    model = load_model(path, robot="ur10e")
+    cfg = EstimatorConfig(latency_samples=0, rate_hz=100.0)
+    core = EstimatorCore(model, cfg)
+    streamed = np.array([core.process(SyncedSample(int(d.stamps[k]), d.q[k], d.qd[k], d.current[k],
+                                                   "motor_currents", None)).predicted_current
+                         for k in range(len(d.stamps))])
+    # at rest (0.2 s after a stop: the causal acceleration has settled) the held friction is
+    # predicted: the error is the noise (0.02 A), not the held level c / gain (0.3 / 0.1 A)
+    held = _held(d.qd, 20)
+    err = np.sqrt((((streamed - d.current) ** 2) * held).sum(0) / np.maximum(held.sum(0), 1))
+    level = C / model.drive_gain
+    print("standstill current RMSE [A]:", err.round(4), "held levels [A]:", level.round(3))
+    assert held[:, [1, 4]].sum(0).min() > 200
+    assert np.all(err[[1, 4]] < 2.0 * rec.noise), err
+    # replay (the batch path) == streaming; with a gap the state restarts, as on each part offline
+    batch = EstimatorCore(model, cfg).process_batch(d.stamps, d.q, d.qd, d.current, chunk=333)
+    np.testing.assert_allclose(batch.predicted_current, streamed, atol=1e-9)
+    stamps = d.stamps.copy()
+    stamps[800:] += 500_000_000  # a 0.5 s gap: the estimator restarts there
+    gapped = EstimatorCore(model, cfg).process_batch(stamps, d.q, d.qd, d.current)
+    offline = []
+    for a, b in ((0, 800), (800, len(stamps))):
+        model.reset_state()
+        offline.append(model.predict(d.q[a:b], d.qd[a:b], gapped.qdd[a:b]).current)
+    np.testing.assert_allclose(gapped.predicted_current, np.concatenate(offline), atol=1e-9)
+    model.reset_state()
+    carried = model.predict(d.q, d.qd, gapped.qdd).current  # the state carried across the gap
+    assert np.abs(carried[800:805, [1, 4]] - gapped.predicted_current[800:805, [1, 4]]).max() > 0.05
