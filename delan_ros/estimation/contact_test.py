@@ -34,11 +34,15 @@ class ContactTest:
 
     def __init__(self, spread: SpreadModel | None, false_alarms_per_hour: float,
                  statistic: str = "joint", release_ratio: float = 0.5, release_s: float = 0.05,
-                 record: bool = False, merge_s: float = 0.3, dof: int = 6) -> None:
+                 record: bool = False, merge_s: float = 0.3, dof: int = 6,
+                 resume_s: float = 0.1) -> None:
         """``spread`` None (calibration): no detection, the features are recorded; ``dof``: the
         robot's joint count (``robot.dof``; 6 for the UR arms). The flag stays
-        up ``merge_s`` after the residual released, and an onset within it continues the event: a
-        hand letting go makes the arm spring back, which is the same contact."""
+        up ``merge_s`` after the residual released. An onset within it continues the event when it
+        points against the event's peak (whitened deviations: a hand letting go makes the arm
+        spring back, the same contact) or comes within ``resume_s`` of the release (the push's own
+        dip); along or across the push after that it is a new contact, and the flag drops for
+        that one sample (the node reports a release and an onset)."""
         if statistic not in STATISTICS:
             raise ValueError(f"contact_statistic must be one of {STATISTICS}, got {statistic!r}")
         self.spread, self.statistic = spread, statistic
@@ -50,8 +54,9 @@ class ContactTest:
         self.dof = int(dof)
         self.detector = CollisionDetector(np.ones(dof), np.zeros(dof), release_ratio, release_s)
         self.last_sigma = np.full(dof, np.nan)
-        self.merge_ns = int(merge_s * 1e9)
+        self.merge_ns, self.resume_ns = int(merge_s * 1e9), int(resume_s * 1e9)
         self._released_ns: int | None = None
+        self._peak_norm, self._peak_dir = 0.0, np.zeros(dof)  # |z| and z / |z| at the event's peak
         self.jacobian: Callable[[np.ndarray], np.ndarray] | None = None
         self._zs = np.zeros(dof)  # low-passed z of the force statistic
         self.last_statistic = math.nan
@@ -70,6 +75,7 @@ class ContactTest:
         self.detector.reset()
         self._released_ns = None
         self._zs[:] = 0.0
+        self._peak_norm, self._peak_dir = 0.0, np.zeros(self.dof)
 
     def _force(self, dev: np.ndarray, sigma: np.ndarray, dt: np.ndarray,
                jv_t: np.ndarray | None) -> np.ndarray:
@@ -164,6 +170,7 @@ class ContactTest:
         change: a row with no threshold crossed, no event open and no merge window open leaves
         the flag down and skips the detector."""
         thr = self._thresholds(dev, sigma, force, regimes)
+        z = dev / sigma
         quiet = (np.abs(dev) <= thr).all(axis=1).tolist()  # NaN: not quiet (the detector resets)
         det = self.detector
         stamp_list = stamps.tolist()
@@ -171,27 +178,46 @@ class ContactTest:
             if quiet[k] and not det.active and self._released_ns is None:
                 continue
             det.static = thr[k]
-            flags[k] = self._event_step(dev[k], stamp)
+            flags[k] = self._event_step(dev[k], z[k], stamp)
         det._last_ns = stamp_list[-1]
 
-    def _event_step(self, dev: np.ndarray, stamp_ns: int) -> bool:
-        """One row through the detector and the merge window; the flag."""
+    def _event_step(self, dev: np.ndarray, z: np.ndarray, stamp_ns: int) -> bool:
+        """One row through the detector and the merge window; the flag. ``z``: the whitened
+        deviation, whose direction at the event's peak tells a spring-back from a new push."""
         det = self.detector
         was, n_events = det.active, len(det.events)
         flag = det.update(dev, np.zeros(self.dof), stamp_ns)
         lingering = self._released_ns is not None and stamp_ns - self._released_ns <= self.merge_ns
         if was and not flag:
             self._released_ns, lingering = stamp_ns, True
-        if flag and not was and lingering and len(det.events) > n_events and n_events:
-            new, prev = det.events.pop(), det.events[-1]  # the same contact: one event
-            prev.joints += [j for j in new.joints if j not in prev.joints]
-            if abs(new.peak_residual) > abs(prev.peak_residual):
-                prev.peak_joint, prev.peak_residual = new.peak_joint, new.peak_residual
-            det._event = prev  # the detector continues the merged event
+        boundary = False
+        if flag and not was and len(det.events) > n_events:
+            resumed = self._released_ns is not None and stamp_ns - self._released_ns <= self.resume_ns
+            if lingering and n_events and (resumed or self._springs_back(z)):
+                new, prev = det.events.pop(), det.events[-1]  # the same contact: one event
+                prev.joints += [j for j in new.joints if j not in prev.joints]
+                if abs(new.peak_residual) > abs(prev.peak_residual):
+                    prev.peak_joint, prev.peak_residual = new.peak_joint, new.peak_residual
+                det._event = prev  # the detector continues the merged event
+            else:  # a new contact; inside the merge window the flag drops for this sample
+                boundary, self._peak_norm = lingering, 0.0
+                self._released_ns, lingering = None, False
+        if flag:
+            norm = float(np.sqrt(z @ z))
+            if norm > self._peak_norm:
+                self._peak_norm, self._peak_dir = norm, z / norm
         if det.events and (flag or lingering):
             det.events[-1].end_ns = stamp_ns
+        if boundary:
+            return False
         if not flag and lingering:
             return True
         if not flag:
             self._released_ns = None if not lingering else self._released_ns
         return flag
+
+    def _springs_back(self, z: np.ndarray) -> bool:
+        """An onset against the direction of the event's peak (whitened deviations): the arm
+        springing back after a hand let go (or the offset a push left), the same contact; along
+        or across it, a new push."""
+        return self._peak_norm > 0 and float(z @ self._peak_dir) < 0.0

@@ -8,9 +8,11 @@ that state: z_j = (r_j - b_j) / sigma_j(x), with
   ``settle_s``, the residual's offset there (stiction holds whatever the controller last needed; a
   static pose of the UR10e sits at up to 17 N m with 0.4 N m of noise) is taken as the zero and
   tracked slowly (time constant ``baseline_s``), frozen while any |z_j| > ``freeze_z`` (a push is not
-  absorbed), re-taken when the freeze lasts longer than ``hold_s``, or ``back_s`` after max |z|
-  fell below ``back_ratio`` of its peak (the push is over; the offset it left, stiction after the
-  arm sprang back, is the new zero). 0 while the arm moves or settles.
+  absorbed), re-taken when the freeze lasts longer than ``hold_s``, or once max |z| has stayed
+  below ``back_ratio`` of its peak for ``back_s`` (the push is over; the offset it left, stiction
+  after the arm sprang back, a hand still resting on the arm, is the new zero: taken from the last
+  50 ms, then followed with ``baseline_s`` until the deviation is calm again or rises above
+  ``back_ratio`` of the peak, a new push). 0 while the arm moves or settles.
 * sigma_j(x) = sum_k c_jk f_jk(x), non-negative coefficients fitted to |r_j - b_j| on contact-free
   training data (:func:`fit_spread`), features (all causal):
   ``settled`` (1 at settled rest), ``active`` (1 otherwise), |qd_j|, |qdd_j|, mean_k |qdd_k| (the
@@ -61,8 +63,8 @@ class StateSettings:
     baseline_s: float = 0.3  # time constant of the rest baseline [s]
     freeze_z: float = 5.0  # baseline frozen while any |z| exceeds it
     hold_s: float = 3.0  # a freeze longer than this re-takes the baseline
-    back_ratio: float = 1 / 3  # frozen, max |z| fell below this share of its peak (the push ended) ...
-    back_s: float = 0.3  # ... and the freeze lasts this long after: the offset left is the new zero
+    back_ratio: float = 1 / 3  # frozen, max |z| below this share of its peak (the push ended) ...
+    back_s: float = 0.3  # ... for this long: the offset left is the new zero (then followed)
     smooth_s: float = 0.05  # time constant of the low-pass on z of the force statistic [s]
 
 
@@ -147,9 +149,9 @@ class ContactState:
         self._settled = False
         self._frozen_s = 0.0
         self._peak_z = 0.0  # largest max |z| of the current freeze
-        self._back_s = 0.0  # time since max |z| fell below back_ratio x that peak
+        self._back_s = 0.0  # time max |z| has stayed below back_ratio x that peak
         self._calm_s = 0.0  # time since the last freeze
-        self._returned = False  # max |z| fell below back_ratio x its peak since the peak
+        self._over = False  # the push is over: the baseline follows what it left
         self.regime = 2
 
     def _signals(self, qd: np.ndarray, dt: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -241,9 +243,9 @@ class ContactState:
         st = self.settings
         check = self.spread is not None
         for k, (ok, step) in enumerate(zip(settled.tolist(), dt.tolist())):
+            self._fast += min(1.0, step / 0.05) * (r[k] - self._fast)  # the last ~50 ms
             if not ok:
                 self._settled = False
-                self._fast += min(1.0, step / 0.05) * (r[k] - self._fast)  # the baseline's start
                 continue
             if not self._settled:  # just settled: the offset of the last ~50 ms is the zero
                 self._settled, self.baseline[:], self._frozen_s = True, self._fast, 0.0
@@ -254,18 +256,26 @@ class ContactState:
                 self._frozen_s += step
                 self._calm_s = 0.0
                 self._peak_z = max(self._peak_z, zmax)
-                self._returned |= zmax < st.back_ratio * self._peak_z  # the push has ended
-                self._back_s += step if self._returned else 0.0
+                # the push has ended: max |z| stays below back_ratio x its peak (a dip of a few
+                # samples, a sigma spike, does not count)
+                self._back_s = self._back_s + step if zmax < st.back_ratio * self._peak_z else 0.0
                 # a new offset (stiction after a push, the arm sprung back): re-take it
-                if self._frozen_s > st.hold_s or self._back_s >= st.back_s:
-                    self.baseline[:], self._frozen_s = r[k], 0.0
-                    self._peak_z, self._back_s, self._returned = 0.0, 0.0, False
+                if self._frozen_s > st.hold_s:
+                    self.baseline[:], self._frozen_s = self._fast, 0.0
+                    self._peak_z, self._back_s, self._over = 0.0, 0.0, False
+                elif self._back_s >= st.back_s:  # what the push left is the new zero, tracked
+                    if self._over:
+                        self.baseline += min(1.0, step / st.baseline_s) * d
+                    else:
+                        self.baseline[:], self._over = self._fast, True
+                elif self._back_s == 0.0:
+                    self._over = False
             else:
                 self._frozen_s = 0.0
                 self._calm_s += step
-                self._back_s += step if self._returned else 0.0
+                self._back_s += step if self._peak_z else 0.0
                 if self._calm_s > st.back_s:  # a dip below freeze_z keeps the push's peak
-                    self._peak_z, self._back_s, self._returned = 0.0, 0.0, False
+                    self._peak_z, self._back_s, self._over = 0.0, 0.0, False
                 self.baseline += min(1.0, step / st.baseline_s) * d
         if settled.size and not settled[-1]:
             self.baseline[:] = 0.0

@@ -149,19 +149,28 @@ def test_contact_test_per_sample_equals_vectorised(bundled, statistic) -> None:
         [(e.start_ns, e.end_ns, e.peak_joint, e.joints) for e in chunked.detector.events]
 
 
+@pytest.mark.parametrize("statistic", ["shipped", "joint"])
 @pytest.mark.parametrize("run, starts", [
     ("push_pose_1", (2.0, 4.9, 8.7, 12.0)),  # main's three and the ~22 N m base push it missed
     ("push_pose_2", (0.8, 2.8, 5.1, 8.5, 11.6, 14.4))])
-def test_every_real_hand_push_is_one_event(bundled, ur10e_real, run, starts) -> None:
+def test_every_real_hand_push_is_one_event(bundled, ur10e_real, run, starts, statistic) -> None:
     """Real hand pushes on a standing arm (collision/, about 1 s each, 1.5-3 s apart): with the
-    per-joint statistic each is one event, starting within 0.6 s before its push (the rest
-    baseline is re-taken once a push is over, so the offset it leaves does not carry the flag
-    into the next one; main merged three touches of push_pose_2 into one event)."""
+    shipped params (the ``force`` statistic) and with the per-joint one each push is one event,
+    starting within 0.6 s before its push. What must not keep the flag up into the next push: the
+    offset a push leaves (stiction once the arm sprang back; the rest baseline re-takes it when
+    the push is over), a light touch between two pushes; the arm springing back, against the
+    push, stays the same event (before, with ``force``: push_pose_2 4 events, the light touch and
+    a stiction offset carrying the flag into the next push; push_pose_1's last onset 1.6 s early)."""
     rec, _ = import_csv(ur10e_real / "collision" / f"ur-20_01_22-{run}.csv", "ur10e")
-    config = EstimatorConfig.from_params({**load_estimator_params(), "contact_statistic": "joint"})
+    params = load_estimator_params()
+    if statistic != "shipped":
+        params = {**params, "contact_statistic": statistic}
+    config = EstimatorConfig.from_params(params)
     bundled.reset_state()
     out = EstimatorCore(bundled, config).process_batch(rec.stamps, rec.q, rec.qd, rec.current)
     onsets = [(e.start_ns - rec.stamps[0]) * 1e-9 for e in out.events]
     assert len(onsets) == len(starts), onsets
     for onset, push in zip(onsets, starts):
         assert push - 0.6 <= onset <= push + 0.3, (onsets, starts)
+    flags = out.collision.astype(int)
+    assert int(np.sum(np.diff(flags) == 1)) + flags[0] == len(starts)  # the flag as the node sees it
