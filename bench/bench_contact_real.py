@@ -10,6 +10,8 @@ the node does (bundled model, params/estimator.yaml; ``--model`` for a calibrate
 Scores, per force level and rest / moving (max |qd| during the push below / above 0.01 rad/s):
 * detected: share of the *observable* pushes (some joint loaded >= 5 N m at the peak) with a rising
   flag inside [start, end + 0.3 s]; delay = first flag - start;
+* split: observable pushes that make more than one event (the core's events starting in the
+  window; one push should be one event);
 * false events per hour: rising flags outside every push window, over the runs' duration;
 * wrench RMSE per tool0 force axis during the pushes (force shape > 0) where J_v^T is well
   conditioned (smallest singular value >= 0.1 m), and |F| p99 where nothing pushes (outside every
@@ -76,8 +78,9 @@ def rises(flags: np.ndarray) -> np.ndarray:
     return np.flatnonzero(flags & ~np.concatenate([[False], flags[:-1]]))
 
 
-def score_run(t, flags, pushes, tau, qd) -> tuple[list[dict], int]:
-    """Per push: observable, moving, detected, delay; and the false rising edges."""
+def score_run(t, flags, pushes, tau, qd, onsets=None) -> tuple[list[dict], int]:
+    """Per push: observable, moving, detected, delay, events (onsets [s] of the core's events
+    inside its window: one push should be one event); and the false rising edges."""
     rows = []
     up = rises(flags)
     claimed = np.zeros(up.size, dtype=bool)
@@ -90,7 +93,9 @@ def score_run(t, flags, pushes, tau, qd) -> tuple[list[dict], int]:
         claimed |= (t[up] >= a) & (t[up] <= b + AFTER_S)
         rows.append({"observable": peak >= OBSERVABLE_NM, "peak_nm": peak,
                      "moving": bool(np.max(np.abs(qd[inside])) >= REST_SPEED) if inside.any() else False,
-                     "detected": bool(hit.size), "delay_s": float(t[hit[0]] - a) if hit.size else None})
+                     "detected": bool(hit.size), "delay_s": float(t[hit[0]] - a) if hit.size else None,
+                     "events": None if onsets is None
+                     else int(np.sum((onsets >= a) & (onsets <= b + AFTER_S)))})
     return rows, int(np.sum(~claimed))
 
 
@@ -132,7 +137,8 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
                 current, wrench, tau = add_push(robot, rec.q, rec.current, fb)
                 core = fresh_core(model, config)
                 out = core.process_batch(rec.stamps, rec.q, rec.qd, current)
-                r, f = score_run(t, out.collision, pushes, tau, rec.qd)
+                onsets = np.array([(e.start_ns - rec.stamps[0]) * 1e-9 for e in out.events])
+                r, f = score_run(t, out.collision, pushes, tau, rec.qd, onsets)
                 rows += r
                 false += f
                 good = smin >= WELL_CONDITIONED
@@ -156,6 +162,7 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
             hit = [r["delay_s"] for r in obs if r["detected"]]
             level[part] = {"pushes": sum(1 for r in rows if sel(r)), "observable": len(obs),
                            "detected": len(hit),
+                           "split": sum(1 for r in obs if (r["events"] or 0) > 1),
                            "share": len(hit) / len(obs) if obs else None,
                            "delay_ms_p50": float(np.median(hit) * 1e3) if hit else None}
         results["levels"][str(int(force))] = level
@@ -239,7 +246,7 @@ def main() -> None:
     for f, lv in res["levels"].items():
         def cell(p: str, lv: dict = lv) -> str:
             return (f"{lv[p]['detected']} / {lv[p]['observable']} "
-                    f"({lv[p]['delay_ms_p50'] or float('nan'):.0f} ms)")
+                    f"({lv[p]['delay_ms_p50'] or float('nan'):.0f} ms, {lv[p]['split']} split)")
         print(f"| {f} N | {cell('rest')} | {cell('moving')} | {lv['false_events']} "
               f"({lv['false_per_hour']:.1f}) | "
               + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_xyz"]) + " (flagged: "

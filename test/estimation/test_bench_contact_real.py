@@ -26,5 +26,6 @@ def test_contact_benchmark_on_two_static_poses(ur10e_real, tmp_path) -> None:
     assert level["false_events"] == 0
     rest = level["rest"]
     assert rest["observable"] >= 3 and rest["detected"] >= 0.75 * rest["observable"], rest
+    assert rest["split"] == 0  # one push, one event
     assert level["moving"]["pushes"] == 0  # static poses
     assert len(res["hand_pushes"]) == 2 and (tmp_path / "c.png").stat().st_size > 0
