@@ -59,6 +59,7 @@ class ContactTest:
         self._peak_norm, self._peak_dir = 0.0, np.zeros(dof)  # |z| and z / |z| at the event's peak
         self.jacobian: Callable[[np.ndarray], np.ndarray] | None = None
         self._zs = np.zeros(dof)  # low-passed z of the force statistic
+        self._slow = np.zeros(dof)  # its slow part (the high-pass removes it)
         self.last_statistic = math.nan
 
     @property
@@ -75,22 +76,36 @@ class ContactTest:
         self.detector.reset()
         self._released_ns = None
         self._zs[:] = 0.0
+        self._slow[:] = 0.0
         self._peak_norm, self._peak_dir = 0.0, np.zeros(self.dof)
 
     def _force(self, dev: np.ndarray, sigma: np.ndarray, dt: np.ndarray,
-               jv_t: np.ndarray | None) -> np.ndarray:
+               jv_t: np.ndarray | None, rest: np.ndarray) -> np.ndarray:
         """The force statistic per row (N,) (uncertainty.force_statistic) of z low-passed over
-        ``smooth_s``; NaN without a Jacobian."""
+        ``smooth_s`` and, where the arm is not at settled rest (``rest`` False), high-passed over
+        ``highpass_s``; NaN without a Jacobian."""
         if jv_t is None:
             return np.full(dev.shape[0], np.nan)
-        tau = self.state.settings.smooth_s
+        st = self.state.settings
         z = dev / sigma
-        if tau > 0:
-            alpha = (1.0 - np.exp(-np.maximum(dt, 0.0) / tau)).tolist()
-            zs = self._zs
-            for k, a in enumerate(alpha):
-                zs += a * (z[k] - zs)
-                z[k] = zs
+        step = np.maximum(dt, 0.0)
+        alpha = (1.0 - np.exp(-step / st.smooth_s)).tolist() if st.smooth_s > 0 else None
+        beta = (1.0 - np.exp(-step / st.highpass_s)).tolist() if st.highpass_s > 0 else None
+        if alpha is not None or beta is not None:
+            zs, slow = self._zs, self._slow
+            for k, still in enumerate(rest.tolist()):
+                if alpha is None:
+                    zs[:] = z[k]
+                else:
+                    zs += alpha[k] * (z[k] - zs)
+                if beta is None:
+                    z[k] = zs
+                elif still:
+                    slow[:] = 0.0
+                    z[k] = zs
+                else:
+                    slow += beta[k] * (zs - slow)
+                    z[k] = zs - slow
         return force_statistic(z, jv_t, sigma)
 
     def jv_t(self, q: np.ndarray) -> np.ndarray | None:
@@ -135,7 +150,7 @@ class ContactTest:
             sigma[:] = sg
         if n:
             self.last_sigma = sigma[-1].copy()
-        force = (self._force(dev, sigma, dt, None if q is None else self.jv_t(q))
+        force = (self._force(dev, sigma, dt, None if q is None else self.jv_t(q), regimes == 0)
                  if self.needs_force else np.full(n, np.nan))
         if n:
             self.last_statistic = float(force[-1])

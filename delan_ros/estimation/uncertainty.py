@@ -66,6 +66,9 @@ class StateSettings:
     back_ratio: float = 1 / 3  # frozen, max |z| below this share of its peak (the push ended) ...
     back_s: float = 0.3  # ... for this long: the offset left is the new zero (then followed)
     smooth_s: float = 0.05  # time constant of the low-pass on z of the force statistic [s]
+    # high-pass on that low-passed z while the arm is not at settled rest: the slow part of the
+    # moving model error (correlated over seconds) goes, a push of 0.3-0.8 s stays; 0: off [s]
+    highpass_s: float = 3.0
 
 
 @dataclass
@@ -113,7 +116,9 @@ class SpreadModel:
         if coef.shape != (6, len(FEATURES)) or not np.all(np.isfinite(coef)) or np.any(coef < 0):
             raise ValueError("residual spread: coef must be (6, K) finite and >= 0")
         floor = raw.get("floor")
-        return cls(coef, StateSettings(**raw.get("settings", {})),
+        settings = dict(raw.get("settings", {}))
+        settings.setdefault("highpass_s", 0.0)  # calibrated before it existed: its tails are without
+        return cls(coef, StateSettings(**settings),
                    {k: {a: float(b) for a, b in v.items()} for k, v in raw.get("tail", {}).items()},
                    None if floor is None else np.asarray(floor, dtype=float), raw.get("source", ""))
 

@@ -4,12 +4,15 @@ through a singular stretch. Skipped without ../shared. The full benchmark: bench
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from delan_ros.data.importers import import_csv
 from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.contacts import add_push, push_profile, push_schedule
+from delan_ros.estimation.uncertainty import SpreadModel
 from delan_ros.data.bagreader import read_bag
 from delan_ros.estimation.core import (
     EstimatorConfig,
@@ -174,3 +177,37 @@ def test_every_real_hand_push_is_one_event(bundled, ur10e_real, run, starts, sta
         assert push - 0.6 <= onset <= push + 0.3, (onsets, starts)
     flags = out.collision.astype(int)
     assert int(np.sum(np.diff(flags) == 1)) + flags[0] == len(starts)  # the flag as the node sees it
+
+
+def test_the_force_statistic_drops_slow_moving_error_and_keeps_a_push(bundled) -> None:
+    """Moving (not at settled rest), a deviation that stays for seconds (the slow part of the model
+    error) fades from the force statistic (high-pass ``highpass_s``), a 0.5 s push on top keeps
+    most of its statistic; without the high-pass (a file calibrated before it) the offset stays."""
+    spread = spread_of(bundled)
+    assert spread.settings.highpass_s > 0
+    n, dt = 1500, 0.01
+    t = np.arange(n) * dt
+    q = np.tile([0.3, -1.2, 1.4, -1.6, -1.5, 0.2], (n, 1))
+    jv_t = np.swapaxes(bundled.robot_model.jacobian_batch(q)[:, :3, :], -1, -2)
+    sigma = np.full((n, 6), 2.0)
+    offset = jv_t @ np.array([30.0, 0.0, 0.0])  # 30 N worth of torque from the start
+    shape = np.where((t >= 12.0) & (t <= 12.5), 0.5 * (1 - np.cos(2 * np.pi * (t - 12.0) / 0.5)), 0.0)
+    push = shape[:, None] * (jv_t @ np.array([0.0, 0.0, 30.0]))
+
+    def statistic(highpass_s: float, dev: np.ndarray) -> np.ndarray:
+        test = ContactTest(spread, 0.1, "force")
+        test.state.settings = replace(spread.settings, highpass_s=highpass_s)
+        return test._force(dev.copy(), sigma, np.full(n, dt), jv_t, np.zeros(n, dtype=bool))
+
+    held = statistic(0.0, offset)
+    faded = statistic(spread.settings.highpass_s, offset)
+    assert held[1000] > 20 * faded[1000] and held[1000] > 50.0
+    pushed = statistic(spread.settings.highpass_s, offset + push)
+    alone = statistic(0.0, push)
+    assert pushed.max() >= 0.7 * alone.max()
+
+
+def test_a_spread_calibrated_before_the_high_pass_keeps_it_off(bundled) -> None:
+    raw = spread_of(bundled).to_dict()
+    del raw["settings"]["highpass_s"]
+    assert SpreadModel.from_dict(raw).settings.highpass_s == 0.0
