@@ -29,9 +29,10 @@ that state: z_j = (r_j - b_j) / sigma_j(x), with
   :meth:`SpreadModel.z_threshold`); per-joint thresholds z* sigma_j(x) follow sample by sample.
 
 Three statistics: ``joint`` (max_j |z_j|), ``chi2`` (sum_j z_j^2, a joint-space test) and
-``force`` (default): z low-passed over ``smooth_s`` and projected onto the directions a force at
-tool0 can make (the column space of diag(1 / sigma) J_v^T), ||P z||^2, a chi-square test on the
-force (:func:`force_statistic`). A push is a smooth transient of 0.3-0.8 s, the largest contact-free
+``force`` (default): z low-passed over ``smooth_s`` (and, while the arm is not at settled rest,
+high-passed over ``highpass_s``: the slow part of the moving model error) and projected onto the
+directions a force at tool0 can make (the column space of diag(1 / sigma) J_v^T), ||P z||^2, a
+chi-square test on the force (:func:`force_statistic`). A push is a smooth transient of 0.3-0.8 s, the largest contact-free
 excursions are single samples, and the projection ignores the 3 residual directions no tool0 force
 makes; bench/bench_contact_real.py measures all three.
 """
