@@ -32,9 +32,9 @@ Three statistics: ``joint`` (max_j |z_j|), ``chi2`` (sum_j z_j^2, a joint-space 
 ``force`` (default): z low-passed over ``smooth_s`` (and, while the arm is not at settled rest,
 high-passed over ``highpass_s``: the slow part of the moving model error) and projected onto the
 directions a force at tool0 can make (the column space of diag(1 / sigma) J_v^T), ||P z||^2, a
-chi-square test on the force (:func:`force_statistic`). A push is a smooth transient of 0.3-0.8 s, the largest contact-free
-excursions are single samples, and the projection ignores the 3 residual directions no tool0 force
-makes; bench/bench_contact_real.py measures all three.
+chi-square test on the force (:func:`force_statistic`). A push is a smooth transient of 0.3-0.8
+s, the largest contact-free excursions are single samples, and the projection ignores the 3
+residual directions no tool0 force makes; bench/bench_contact_real.py measures all three.
 """
 
 from __future__ import annotations
