@@ -4,12 +4,15 @@ through a singular stretch. Skipped without ../shared. The full benchmark: bench
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from delan_ros.data.importers import import_csv
 from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.contacts import add_push, push_profile, push_schedule
+from delan_ros.estimation.uncertainty import SpreadModel
 from delan_ros.data.bagreader import read_bag
 from delan_ros.estimation.core import (
     EstimatorConfig,
@@ -149,19 +152,62 @@ def test_contact_test_per_sample_equals_vectorised(bundled, statistic) -> None:
         [(e.start_ns, e.end_ns, e.peak_joint, e.joints) for e in chunked.detector.events]
 
 
+@pytest.mark.parametrize("statistic", ["shipped", "joint"])
 @pytest.mark.parametrize("run, starts", [
     ("push_pose_1", (2.0, 4.9, 8.7, 12.0)),  # main's three and the ~22 N m base push it missed
     ("push_pose_2", (0.8, 2.8, 5.1, 8.5, 11.6, 14.4))])
-def test_every_real_hand_push_is_one_event(bundled, ur10e_real, run, starts) -> None:
+def test_every_real_hand_push_is_one_event(bundled, ur10e_real, run, starts, statistic) -> None:
     """Real hand pushes on a standing arm (collision/, about 1 s each, 1.5-3 s apart): with the
-    per-joint statistic each is one event, starting within 0.6 s before its push (the rest
-    baseline is re-taken once a push is over, so the offset it leaves does not carry the flag
-    into the next one; main merged three touches of push_pose_2 into one event)."""
+    shipped params (the ``force`` statistic) and with the per-joint one each push is one event,
+    starting within 0.6 s before its push. What must not keep the flag up into the next push: the
+    offset a push leaves (stiction once the arm sprang back; the rest baseline re-takes it when
+    the push is over), a light touch between two pushes; the arm springing back, against the
+    push, stays the same event (before, with ``force``: push_pose_2 4 events, the light touch and
+    a stiction offset carrying the flag into the next push; push_pose_1's last onset 1.6 s early)."""
     rec, _ = import_csv(ur10e_real / "collision" / f"ur-20_01_22-{run}.csv", "ur10e")
-    config = EstimatorConfig.from_params({**load_estimator_params(), "contact_statistic": "joint"})
+    params = load_estimator_params()
+    if statistic != "shipped":
+        params = {**params, "contact_statistic": statistic}
+    config = EstimatorConfig.from_params(params)
     bundled.reset_state()
     out = EstimatorCore(bundled, config).process_batch(rec.stamps, rec.q, rec.qd, rec.current)
     onsets = [(e.start_ns - rec.stamps[0]) * 1e-9 for e in out.events]
     assert len(onsets) == len(starts), onsets
     for onset, push in zip(onsets, starts):
         assert push - 0.6 <= onset <= push + 0.3, (onsets, starts)
+    flags = out.collision.astype(int)
+    assert int(np.sum(np.diff(flags) == 1)) + flags[0] == len(starts)  # the flag as the node sees it
+
+
+def test_the_force_statistic_drops_slow_moving_error_and_keeps_a_push(bundled) -> None:
+    """Moving (not at settled rest), a deviation that stays for seconds (the slow part of the model
+    error) fades from the force statistic (high-pass ``highpass_s``), a 0.5 s push on top keeps
+    most of its statistic; without the high-pass (a file calibrated before it) the offset stays."""
+    spread = spread_of(bundled)
+    assert spread.settings.highpass_s > 0
+    n, dt = 1500, 0.01
+    t = np.arange(n) * dt
+    q = np.tile([0.3, -1.2, 1.4, -1.6, -1.5, 0.2], (n, 1))
+    jv_t = np.swapaxes(bundled.robot_model.jacobian_batch(q)[:, :3, :], -1, -2)
+    sigma = np.full((n, 6), 2.0)
+    offset = jv_t @ np.array([30.0, 0.0, 0.0])  # 30 N worth of torque from the start
+    shape = np.where((t >= 12.0) & (t <= 12.5), 0.5 * (1 - np.cos(2 * np.pi * (t - 12.0) / 0.5)), 0.0)
+    push = shape[:, None] * (jv_t @ np.array([0.0, 0.0, 30.0]))
+
+    def statistic(highpass_s: float, dev: np.ndarray) -> np.ndarray:
+        test = ContactTest(spread, 0.1, "force")
+        test.state.settings = replace(spread.settings, highpass_s=highpass_s)
+        return test._force(dev.copy(), sigma, np.full(n, dt), jv_t, np.zeros(n, dtype=bool))
+
+    held = statistic(0.0, offset)
+    faded = statistic(spread.settings.highpass_s, offset)
+    assert held[1000] > 20 * faded[1000] and held[1000] > 50.0
+    pushed = statistic(spread.settings.highpass_s, offset + push)
+    alone = statistic(0.0, push)
+    assert pushed.max() >= 0.7 * alone.max()
+
+
+def test_a_spread_calibrated_before_the_high_pass_keeps_it_off(bundled) -> None:
+    raw = spread_of(bundled).to_dict()
+    del raw["settings"]["highpass_s"]
+    assert SpreadModel.from_dict(raw).settings.highpass_s == 0.0
