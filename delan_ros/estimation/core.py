@@ -79,6 +79,7 @@ class EstimatorConfig:
     wrench_source: str = "residual"  # joint torque it is solved from: residual / external_torque
     wrench_damping: float = 0.05  # damped least squares near singularities (lam_max)
     wrench_moment_test: float = 11.34  # wrench mode: moments under this chi-square(3) -> 0; 0: off
+    wrench_lever_arm: float = 0.1  # [m] contacts within about this of tool0 (moment prior); 0: point force
     sync: SyncPolicy = field(default_factory=SyncPolicy)
 
     def __post_init__(self) -> None:
@@ -110,7 +111,8 @@ class EstimatorConfig:
         return WrenchConfig(mode=self.wrench_mode, source=self.wrench_source,
                             damping=float(self.wrench_damping),
                             moment_test=float(self.wrench_moment_test),
-                            max_std=float(self.wrench_max_std))
+                            max_std=float(self.wrench_max_std),
+                            lever_arm=float(self.wrench_lever_arm))
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any]) -> "EstimatorConfig":

@@ -90,6 +90,7 @@ RANGES: dict[str, Range] = {
     "wrench_damping": Range(0.0, 10.0),  # x the largest singular value
     "wrench_moment_test": Range(0.0, 1000.0),  # chi-square(3) level; 0: off
     "wrench_max_std": Range(0.0, _BIG, "N, N m", low_open=True),  # worse directions: unobservable
+    "wrench_lever_arm": Range(0.0, 10.0, "m"),  # contact point within about this of tool0; 0: point force
     # filters and matching (start-up)
     "max_gap_s": Range(0.0, 60.0, "s", low_open=True),
     "rate_hz": Range(0.0, 10000.0, "Hz"),  # 0: the measured input rate

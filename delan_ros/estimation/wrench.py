@@ -13,11 +13,20 @@ torque, tau_ext = J_tool0(q)^T F, with the model's own kinematics (no ROS).
   sigma); the other directions stay the exact weighted least squares. eps = singular_epsilon x
   min(w) / max(w): the weights alone spread the spectrum by up to max(w) / min(w) (a trained
   model's wrist joints are ~20x better known than its base), and that is no singularity.
-* Moment test (``wrench`` mode): the moment part is kept only where it is significant against its
-  uncertainty. The weighted residual the point-force solve leaves, |W^(1/2) (A_v F_v - tau)|^2,
-  minus that of the 6-D solve is chi-square with 3 dof when the moment is zero (it is
-  M^T Cov(M)^-1 M of the 6-D solve); below ``moment_test`` the sample gets the point-force
-  solution (moments 0, less noise in the force). ``moment_test`` = 0: always 6-D.
+* Contact-point prior (``wrench`` mode, ``lever_arm`` > 0): a contact is a force at a point r
+  near tool0, so its moment is M = r x F: perpendicular to F and of size ~ |r| |F|. The solve
+  takes that as a prior on M (std ``lever_arm`` max(|F|, 1 N) across F, a tenth of it along F,
+  F from the point-force solve): three whitened rows L M = 0 appended to W^(1/2) A.
+  Zeroing a small moment (the point force) makes the wrist joints explain it with force, about
+  |M| / 0.1 m of error; leaving it free (6-D) lets the torque noise into the force; the prior
+  keeps the moment a contact point can make and sheds the rest. ``lever_arm`` = 0: point force.
+* Moment test (``wrench`` mode): the free moment is kept only where the constraint does not
+  explain it. The objective the constrained solve leaves (|W^(1/2) (A F - tau)|^2, plus |L M|^2
+  with the prior) minus the residual of the 6-D solve is chi-square with 3 dof when the moment is
+  what the constraint allows: M^T (Cov(M) + C)^-1 M of the 6-D solve's M, C the prior's
+  covariance (0 for the point force); below ``moment_test`` the sample gets the constrained
+  solution (less noise in the force), above it (a longer lever arm) the 6-D one. ``moment_test``
+  = 0: always 6-D.
 * Uncertainty: per-axis standard deviation sqrt(diag(P diag(sigma^2) P^T)), P the solve's map;
   sigma per sample from the calibrated residual spread when the model has one (core).
 * Observability: a direction of the weighted map whose std 1 / s_i exceeds ``max_std`` cannot be
@@ -102,6 +111,7 @@ class WrenchConfig:
     zero_samples: int = 50  # raw estimates averaged by zero()
     moment_test: float = 11.34  # chi-square(3) 99 %: moments below it are taken as 0; 0: off
     max_std: float = 25.0  # a direction known worse than this [N, N m] is unobservable: left out
+    lever_arm: float = 0.1  # [m] contacts act within about this of tool0 (moment prior); 0: point force
 
     def __post_init__(self) -> None:
         if self.mode not in WRENCH_MODES:
@@ -109,19 +119,27 @@ class WrenchConfig:
         if self.source not in WRENCH_SOURCES:
             raise ValueError(f"wrench_source must be one of {WRENCH_SOURCES}, got {self.source!r}")
         if (not self.damping >= 0 or not self.singular_epsilon > 0 or self.zero_samples < 1
-                or not 0 <= self.moment_test < np.inf or not self.max_std > 0):
+                or not 0 <= self.moment_test < np.inf or not self.max_std > 0
+                or not 0 <= self.lever_arm < np.inf):
             raise ValueError("wrench_damping >= 0, wrench_singular_epsilon > 0, "
-                             "wrench_zero_samples >= 1, finite wrench_moment_test >= 0 and "
-                             "wrench_max_std > 0 required")
+                             "wrench_zero_samples >= 1, finite wrench_moment_test >= 0, "
+                             "wrench_max_std > 0 and finite wrench_lever_arm >= 0 required")
 
 
-def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig,
+                  whiten: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Weighted selectively damped least squares of tau = A x (A (N, 6, k)): x (N, k), its std
-    (N, k) and the weighted squared residual |W^(1/2) (A x - tau)|^2 (N,)."""
+    (N, k), the weighted squared residual |W^(1/2) (A x - tau)|^2 (N,) and the number of
+    directions left out as unobservable (N,). ``whiten`` (N, 6, 6):
+    W^(1/2) of a full noise covariance (its inverse square root) instead of diag(1 / sigma); sigma
+    still sets the damping threshold."""
     sigma = np.broadcast_to(sigma, tau.shape)  # (N, 6): per sample and joint
     w = 1.0 / sigma
-    Aw = A * w[:, :, None]
+    if whiten is None:
+        Aw, tau_w = A * w[:, :, None], tau * w
+    else:
+        Aw, tau_w = whiten @ A, (whiten @ tau[..., None])[..., 0]
     U, s, Vt = np.linalg.svd(Aw, full_matrices=False)  # (N, 6, k), (N, k), (N, k, k)
     s_max = s[:, :1]
     # the weights alone spread the spectrum by up to max(w) / min(w): scaled so, no damping while
@@ -134,14 +152,14 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     # observable from these torques: projected out (0) instead of published with full confidence
     hidden = s * config.max_std < 1.0
     inv = np.where(hidden, 0.0, inv)
-    # x = V diag(inv) U^T W^(1/2) tau: P (N, k, 6)
-    P = np.swapaxes(Vt, -1, -2) @ (inv[..., None] * np.swapaxes(U, -1, -2)) * w[:, None, :]
-    x = (P @ tau[..., None])[..., 0]
-    std = np.sqrt(np.einsum("nij,nj,nij->ni", P, sigma ** 2, P)
+    # x = V diag(inv) U^T tau_w: Pw (N, k, 6) on the whitened torques (unit covariance)
+    Pw = np.swapaxes(Vt, -1, -2) @ (inv[..., None] * np.swapaxes(U, -1, -2))
+    x = (Pw @ tau_w[..., None])[..., 0]
+    std = np.sqrt(np.sum(Pw ** 2, axis=2)
                   # the left-out directions: unknown beyond max_std
                   + np.einsum("nki,nk->ni", Vt ** 2, np.where(hidden, config.max_std ** 2, 0.0)))
-    chi2 = np.sum((((A @ x[..., None])[..., 0] - tau) * w) ** 2, axis=1)
-    return x, std, chi2
+    chi2 = np.sum(((Aw @ x[..., None])[..., 0] - tau_w) ** 2, axis=1)
+    return x, std, chi2, hidden.sum(axis=1)
 
 
 def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig
@@ -150,21 +168,62 @@ def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wren
     external joint torques tau (N, 6) [N m]; sigma (6,) or (N, 6) per-joint torque std [N m]."""
     J = np.asarray(J, dtype=float)
     tau = np.asarray(tau, dtype=float)
-    sigma = np.asarray(sigma, dtype=float)
+    sigma = np.broadcast_to(np.asarray(sigma, dtype=float), tau.shape)
     A = np.swapaxes(J, -1, -2)  # (N, 6 joints, 6): tau = A F
     F = np.zeros((tau.shape[0], 6))
     std = np.zeros_like(F)
-    Fv, std_v, chi2_v = _damped_solve(A[:, :, :3], tau, sigma, config)
+    Fv, std_v, chi2_v, hidden_v = _damped_solve(A[:, :, :3], tau, sigma, config)
     if config.mode == "force":
         F[:, :3], std[:, :3] = Fv, std_v
         return F, std
-    F, std, chi2 = _damped_solve(A, tau, sigma, config)
+    F, std, chi2, _ = _damped_solve(A, tau, sigma, config)
     if config.moment_test <= 0:
         return F, std
-    point = (chi2_v - chi2) < config.moment_test  # moment not significant: a point force
-    F[point, :3], F[point, 3:] = Fv[point], 0.0
-    std[point, :3] = std_v[point]
+    # a point force at tool0: moments 0
+    Fc = np.concatenate([Fv, np.zeros_like(Fv)], axis=1)
+    std_c = np.concatenate([std_v, std[:, 3:]], axis=1)
+    chi2_c = chi2_v
+    if config.lever_arm > 0:  # the moment a contact point near tool0 makes
+        Fp, std_p, chi2_p, hidden_p = _contact_point_solve(A, tau, sigma, config, Fv)
+        # unless the moment's uncertainty leaves a force direction unobservable that the point
+        # force's does not: then the point force (no moment) is all these torques can tell
+        lost = hidden_p > hidden_v
+        Fc[~lost], std_c[~lost], chi2_c[~lost] = Fp[~lost], std_p[~lost], chi2_p[~lost]
+    small = (chi2_c - chi2) < config.moment_test  # the free moment is not significant
+    F[small], std[small] = Fc[small], std_c[small]
     return F, std
+
+
+def moment_covariance(force: np.ndarray, lever_arm: float) -> np.ndarray:
+    """Prior covariance (N, 3, 3) of the moment of a contact at a point r, |r| ~ ``lever_arm``
+    [m], from tool0: M = r x F is perpendicular to F, std lever_arm max(|F|, 1 N) across F and a
+    tenth of it (at least lever_arm x 1 N) along F (the torsion a contact patch can add, and
+    room for the error of the direction of ``force`` (N, 3), the point-force estimate)."""
+    size = np.linalg.norm(force, axis=1)
+    f = force / np.maximum(size, 1e-12)[:, None]
+    along = f[:, :, None] * f[:, None, :]
+    scale = lever_arm * np.maximum(size, 1.0)[:, None, None]  # 1 N: the smallest force that counts
+    return (np.eye(3) - along) * scale ** 2 + along * np.maximum(0.1 * scale, lever_arm) ** 2
+
+
+def _contact_point_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig,
+                         force: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Force and moment (N, 6), std (N, 6), chi-square (N,) and the force directions left out
+    (N,) of a contact near tool0: the
+    moment, M ~ N(0, C) (:func:`moment_covariance` at ``force``), is marginalised, tau = A_v F + e
+    with Cov(e) = diag(sigma^2) + A_m C A_m^T (a 3-unknown solve like the point force's, C = 0),
+    then M is its posterior mean C A_m^T Cov(e)^-1 (tau - A_v F)."""
+    Av, Am = A[:, :, :3], A[:, :, 3:]
+    C = moment_covariance(force, config.lever_arm)
+    AmC = Am @ C  # (N, 6, 3)
+    cov = AmC @ np.swapaxes(Am, -1, -2) + np.einsum("ni,ij->nij", sigma ** 2, np.eye(A.shape[1]))
+    vals, vecs = np.linalg.eigh(cov)
+    whiten = np.swapaxes(vecs, -1, -2) / np.sqrt(vals)[:, :, None]  # (N, 6, 6): whiten^T whiten = cov^-1
+    Fv, std_v, chi2, hidden = _damped_solve(Av, tau, sigma, config, whiten)
+    gain = np.swapaxes(AmC, -1, -2) @ (np.swapaxes(whiten, -1, -2) @ whiten)  # C A_m^T cov^-1 (N, 3, 6)
+    M = (gain @ (tau - (Av @ Fv[..., None])[..., 0])[..., None])[..., 0]
+    std_m = np.sqrt(np.maximum(np.einsum("nii->ni", C - gain @ AmC), 0.0))
+    return np.concatenate([Fv, M], axis=1), np.concatenate([std_v, std_m], axis=1), chi2, hidden
 
 
 def observable(std: np.ndarray, config: WrenchConfig) -> np.ndarray:

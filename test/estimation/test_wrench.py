@@ -69,8 +69,10 @@ def test_learned_jacobian_is_the_one_the_model_maps_the_wrench_with(robot, name)
     J = jac(q)
     np.testing.assert_allclose(np.einsum("nij,ni->nj", J, F), tau, atol=1e-9)
     assert np.abs(J - tool_jacobian(None, robot)[0](q)).max() > 1e-3  # not the nominal one
-    # every direction kept (max_std inf): the random learned J has weakly observable directions
-    F_back, _ = solve_wrench(J, tau, np.ones(6), WrenchConfig(damping=0.0, max_std=np.inf))
+    # every direction kept (max_std inf): the random learned J has weakly observable directions;
+    # the 6-D solve (moment_test 0): these moments (lever arms ~1 m) are no contact point's
+    F_back, _ = solve_wrench(J, tau, np.ones(6), WrenchConfig(damping=0.0, max_std=np.inf,
+                                                               moment_test=0.0))
     np.testing.assert_allclose(F_back, F, atol=1e-6)
 
 
@@ -120,8 +122,9 @@ def test_uneven_joint_weights_alone_do_not_damp(robot) -> None:
 
 def test_moment_kept_only_where_significant(robot) -> None:
     """A pure force seen through a Jacobian whose moment rows are off (as a learned one's are)
-    leaks into the 6-D force; the moment test gives those samples the point-force solution. A
-    moment well above its uncertainty is kept."""
+    leaks into the 6-D force; with ``lever_arm`` 0 the moment test gives those samples the
+    point-force solution. A moment well above its uncertainty (and above what a contact point
+    within the default lever arm makes: 5 N m at ~26 N) is kept."""
     rng = np.random.default_rng(3)
     n = 200
     q = rng.uniform(-2.0, 2.0, (n, 6))
@@ -134,18 +137,45 @@ def test_moment_kept_only_where_significant(robot) -> None:
     J_model = J.copy()
     J_model[:, 3:] *= 1.0 + rng.normal(0.0, 0.1, (n, 3, 6))  # moment rows 10 % off
     six, _ = solve_wrench(J_model, tau, sigma, WrenchConfig(moment_test=0.0))
-    tested, _ = solve_wrench(J_model, tau, sigma, WrenchConfig())
+    tested, _ = solve_wrench(J_model, tau, sigma, WrenchConfig(lever_arm=0.0))
     rmse = lambda est: np.sqrt(np.mean((est[:, :3] - F[:, :3]) ** 2, 0))  # noqa: E731
     assert np.all(rmse(tested) < 0.7 * rmse(six)), (rmse(tested), rmse(six))
     assert np.mean(tested[:, 3:] == 0.0) > 0.8
     F[:, 3:] = rng.normal(0.0, 5.0, (n, 3))  # a real moment: 5 N m, sigma / lever ~ 0.3 N m
     tau = (np.swapaxes(J, -1, -2) @ F[..., None])[..., 0] + rng.normal(0.0, 0.3, (n, 6))
-    est, _ = solve_wrench(J, tau, sigma, WrenchConfig())
+    est, _ = solve_wrench(J, tau, sigma, WrenchConfig(lever_arm=0.0))
     kept = np.all(est[:, 3:] != 0.0, axis=1)
     assert np.mean(kept) > 0.95
     six, _ = solve_wrench(J, tau, sigma, WrenchConfig(moment_test=0.0))
     np.testing.assert_allclose(est[kept], six[kept])
-    assert np.sqrt(np.mean((est[:, 3:] - F[:, 3:]) ** 2, 0)).max() < 1.0  # of 5 N m
+    for cfg in (WrenchConfig(lever_arm=0.0), WrenchConfig()):  # also with the contact-point prior
+        est, _ = solve_wrench(J, tau, sigma, cfg)
+        assert np.sqrt(np.mean((est[:, 3:] - F[:, 3:]) ** 2, 0)).max() < 1.0  # of 5 N m
+
+
+def test_contact_point_moment_does_not_leak_into_the_force(robot) -> None:
+    """Issue 18 (simulated case): pushes of 5-30 N at a point up to ~10 cm from tool0 carry a
+    small moment r x F. With a trained model's spread (the base joints known ~7x worse than the
+    wrist), the moment test cannot tell it from zero; the point force then makes the wrist joints
+    explain it with force (|M| / ~0.1 m of error) and the 6-D solve lets the noise in. The
+    contact-point prior (``lever_arm``) beats both, and its std is what the error is."""
+    rng = np.random.default_rng(7)
+    n = 2000
+    centre = np.array([0.0, -1.6, 1.4, -1.4, -1.57, 0.0])
+    q = centre + rng.uniform(-1, 1, (n, 6)) * np.array([1.5, 0.7, 0.9, 1.2, 1.0, 1.5])
+    J = tool_jacobian(None, robot)[0](q)
+    d = rng.normal(size=(n, 3))
+    force = d / np.linalg.norm(d, axis=1, keepdims=True) * rng.uniform(5.0, 30.0, (n, 1))
+    r = np.c_[rng.uniform(-0.08, 0.08, (n, 2)), rng.uniform(0.0, 0.1, (n, 1))]
+    sigma = np.array([1.0, 1.0, 0.4, 0.15, 0.15, 0.15])  # N m, as a trained delan-mkf's
+    tau = np.einsum("nji,nj->ni", J, np.c_[force, np.cross(r, force)]) + rng.normal(size=(n, 6)) * sigma
+    rmse = lambda cfg: np.sqrt(np.mean((solve_wrench(J, tau, sigma, cfg)[0][:, :3] - force) ** 2, 0))  # noqa: E731
+    prior = rmse(WrenchConfig())
+    assert np.all(prior < 0.85 * rmse(WrenchConfig(lever_arm=0.0))), prior  # the switch of before
+    assert np.all(prior < rmse(WrenchConfig(moment_test=0.0))), prior  # 6-D
+    assert np.all(prior < rmse(WrenchConfig(mode="force"))), prior  # point force
+    std = solve_wrench(J, tau, sigma, WrenchConfig())[1][:, :3]
+    assert np.all(prior < 1.1 * np.sqrt(np.mean(std ** 2, 0))), (prior, std)  # honest std
 
 
 def test_zero_wrench_removes_the_bias(robot) -> None:
