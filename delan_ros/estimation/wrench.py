@@ -127,14 +127,12 @@ class WrenchConfig:
 
 
 def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig,
-                  whiten: np.ndarray | None = None
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                  whiten: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
     """Weighted selectively damped least squares of tau = A x (A (N, 6, k)): x (N, k), its std
-    (N, k), the weighted squared residual |W^(1/2) (A x - tau)|^2 (N,) and the number of
-    directions left out as unobservable (N,). ``whiten`` (N, 6, 6):
+    (N, k), the weighted squared residual |W^(1/2) (A x - tau)|^2 (N,), the number of directions
+    left out as unobservable (N,) and the weighted residual vector (N, 6). ``whiten`` (N, 6, 6):
     W^(1/2) of a full noise covariance (its inverse square root) instead of diag(1 / sigma); sigma
-    still sets the damping threshold."""
-    sigma = np.broadcast_to(sigma, tau.shape)  # (N, 6): per sample and joint
+    (N, 6) still sets the damping threshold."""
     w = 1.0 / sigma
     if whiten is None:
         Aw, tau_w = A * w[:, :, None], tau * w
@@ -146,20 +144,26 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     # s_min / s_max of A itself stays above singular_epsilon
     spread = w.min(1, keepdims=True) / w.max(1, keepdims=True)
     rho, eps = s / s_max, config.singular_epsilon * spread
-    lam2 = np.where(rho < eps, (config.damping * s_max) ** 2 * (1.0 - (rho / eps) ** 2), 0.0)
-    inv = s / (s * s + lam2)
+    damped = rho < eps
+    if damped.any():
+        lam2 = np.where(damped, (config.damping * s_max) ** 2 * (1.0 - (rho / eps) ** 2), 0.0)
+        inv = s / (s * s + lam2)
+    else:
+        inv = 1.0 / s
     # honest output: a direction whose std (1 / s_i of the weighted map) exceeds max_std is not
     # observable from these torques: projected out (0) instead of published with full confidence
     hidden = s * config.max_std < 1.0
-    inv = np.where(hidden, 0.0, inv)
+    any_hidden = hidden.any()
+    if any_hidden:
+        inv = np.where(hidden, 0.0, inv)
     # x = V diag(inv) U^T tau_w: Pw (N, k, 6) on the whitened torques (unit covariance)
-    Pw = np.swapaxes(Vt, -1, -2) @ (inv[..., None] * np.swapaxes(U, -1, -2))
+    Pw = (np.swapaxes(Vt, -1, -2) * inv[:, None, :]) @ np.swapaxes(U, -1, -2)
     x = (Pw @ tau_w[..., None])[..., 0]
-    std = np.sqrt(np.sum(Pw ** 2, axis=2)
-                  # the left-out directions: unknown beyond max_std
-                  + np.einsum("nki,nk->ni", Vt ** 2, np.where(hidden, config.max_std ** 2, 0.0)))
-    chi2 = np.sum(((Aw @ x[..., None])[..., 0] - tau_w) ** 2, axis=1)
-    return x, std, chi2, hidden.sum(axis=1)
+    var = np.sum(Pw * Pw, axis=2)
+    if any_hidden:  # the left-out directions: unknown beyond max_std
+        var = var + np.einsum("nki,nk->ni", Vt ** 2, np.where(hidden, config.max_std ** 2, 0.0))
+    res_w = (Aw @ x[..., None])[..., 0] - tau_w
+    return x, np.sqrt(var), np.sum(res_w * res_w, axis=1), hidden.sum(axis=1), res_w
 
 
 def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig
@@ -170,59 +174,63 @@ def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wren
     tau = np.asarray(tau, dtype=float)
     sigma = np.broadcast_to(np.asarray(sigma, dtype=float), tau.shape)
     A = np.swapaxes(J, -1, -2)  # (N, 6 joints, 6): tau = A F
-    F = np.zeros((tau.shape[0], 6))
-    std = np.zeros_like(F)
-    Fv, std_v, chi2_v, hidden_v = _damped_solve(A[:, :, :3], tau, sigma, config)
+    Fv, std_v, chi2_v, hidden_v, _ = _damped_solve(A[:, :, :3], tau, sigma, config)
     if config.mode == "force":
-        F[:, :3], std[:, :3] = Fv, std_v
-        return F, std
-    F, std, chi2, _ = _damped_solve(A, tau, sigma, config)
+        zero = np.zeros_like(Fv)
+        return np.concatenate([Fv, zero], axis=1), np.concatenate([std_v, zero], axis=1)
     if config.moment_test <= 0:
+        return _damped_solve(A, tau, sigma, config)[:2]
+    if config.lever_arm <= 0:  # a point force at tool0 (moments 0) unless the moment is significant
+        F, std, chi2 = _damped_solve(A, tau, sigma, config)[:3]
+        point = (chi2_v - chi2) < config.moment_test
+        F[point, :3], F[point, 3:] = Fv[point], 0.0
+        std[point, :3] = std_v[point]
         return F, std
-    # a point force at tool0: moments 0
-    Fc = np.concatenate([Fv, np.zeros_like(Fv)], axis=1)
-    std_c = np.concatenate([std_v, std[:, 3:]], axis=1)
-    chi2_c = chi2_v
-    if config.lever_arm > 0:  # the moment a contact point near tool0 makes
-        Fp, std_p, chi2_p, hidden_p = _contact_point_solve(A, tau, sigma, config, Fv)
-        # unless the moment's uncertainty leaves a force direction unobservable that the point
-        # force's does not: then the point force (no moment) is all these torques can tell
-        lost = hidden_p > hidden_v
-        Fc[~lost], std_c[~lost], chi2_c[~lost] = Fp[~lost], std_p[~lost], chi2_p[~lost]
-    small = (chi2_c - chi2) < config.moment_test  # the free moment is not significant
-    F[small], std[small] = Fc[small], std_c[small]
+    # the moment a contact point near tool0 makes (the point force where that moment's
+    # uncertainty leaves a force direction unobservable that the point force's does not)
+    F, std, chi2_c, hidden_c = _contact_point_solve(A, tau, sigma, config, Fv)
+    lost = hidden_c > hidden_v
+    if lost.any():
+        F[lost, :3], F[lost, 3:], std[lost, :3] = Fv[lost], 0.0, std_v[lost]
+        chi2_c[lost] = chi2_v[lost]
+    # the 6-D solve where the moment may be significant (its residual is >= 0: below the test
+    # level the constrained solution stands without it)
+    test = chi2_c >= config.moment_test
+    if test.any():
+        F6, std6, chi2 = _damped_solve(A[test], tau[test], sigma[test], config)[:3]
+        free = (chi2_c[test] - chi2) >= config.moment_test
+        rows = np.flatnonzero(test)[free]
+        F[rows], std[rows] = F6[free], std6[free]
     return F, std
-
-
-def moment_covariance(force: np.ndarray, lever_arm: float) -> np.ndarray:
-    """Prior covariance (N, 3, 3) of the moment of a contact at a point r, |r| ~ ``lever_arm``
-    [m], from tool0: M = r x F is perpendicular to F, std lever_arm max(|F|, 1 N) across F and a
-    tenth of it (at least lever_arm x 1 N) along F (the torsion a contact patch can add, and
-    room for the error of the direction of ``force`` (N, 3), the point-force estimate)."""
-    size = np.linalg.norm(force, axis=1)
-    f = force / np.maximum(size, 1e-12)[:, None]
-    along = f[:, :, None] * f[:, None, :]
-    scale = lever_arm * np.maximum(size, 1.0)[:, None, None]  # 1 N: the smallest force that counts
-    return (np.eye(3) - along) * scale ** 2 + along * np.maximum(0.1 * scale, lever_arm) ** 2
 
 
 def _contact_point_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig,
                          force: np.ndarray) -> tuple[np.ndarray, ...]:
     """Force and moment (N, 6), std (N, 6), chi-square (N,) and the force directions left out
-    (N,) of a contact near tool0: the
-    moment, M ~ N(0, C) (:func:`moment_covariance` at ``force``), is marginalised, tau = A_v F + e
-    with Cov(e) = diag(sigma^2) + A_m C A_m^T (a 3-unknown solve like the point force's, C = 0),
-    then M is its posterior mean C A_m^T Cov(e)^-1 (tau - A_v F)."""
+    (N,) of a contact at a point r, |r| ~ ``lever_arm``, from tool0. Its moment M = r x F is
+    perpendicular to F: prior M ~ N(0, C), std lever_arm max(|F|, 1 N) across F and a tenth of it
+    (at least lever_arm x 1 N) along F (the torsion a contact patch can add, and room for the
+    error of the direction of ``force`` (N, 3), the point-force estimate). M is marginalised:
+    tau = A_v F + e with Cov(e) = diag(sigma^2) + A_m C A_m^T (a 3-unknown solve like the point
+    force's, which is C = 0), then M is its posterior mean C A_m^T Cov(e)^-1 (tau - A_v F)."""
     Av, Am = A[:, :, :3], A[:, :, 3:]
-    C = moment_covariance(force, config.lever_arm)
+    size = np.sqrt(np.sum(force * force, axis=1))
+    f = force / np.maximum(size, 1e-12)[:, None]
+    across = (config.lever_arm * np.maximum(size, 1.0)) ** 2  # 1 N: the smallest force that counts
+    along = np.maximum(0.01 * across, config.lever_arm ** 2)
+    ff = f[:, :, None] * f[:, None, :]
+    C = across[:, None, None] * (np.eye(3) - ff) + along[:, None, None] * ff  # (N, 3, 3)
     AmC = Am @ C  # (N, 6, 3)
-    cov = AmC @ np.swapaxes(Am, -1, -2) + np.einsum("ni,ij->nij", sigma ** 2, np.eye(A.shape[1]))
+    cov = AmC @ np.swapaxes(Am, -1, -2)
+    idx = np.arange(cov.shape[1])
+    cov[:, idx, idx] += sigma * sigma
     vals, vecs = np.linalg.eigh(cov)
-    whiten = np.swapaxes(vecs, -1, -2) / np.sqrt(vals)[:, :, None]  # (N, 6, 6): whiten^T whiten = cov^-1
-    Fv, std_v, chi2, hidden = _damped_solve(Av, tau, sigma, config, whiten)
-    gain = np.swapaxes(AmC, -1, -2) @ (np.swapaxes(whiten, -1, -2) @ whiten)  # C A_m^T cov^-1 (N, 3, 6)
-    M = (gain @ (tau - (Av @ Fv[..., None])[..., 0])[..., None])[..., 0]
-    std_m = np.sqrt(np.maximum(np.einsum("nii->ni", C - gain @ AmC), 0.0))
+    whiten = np.swapaxes(vecs, -1, -2) / np.sqrt(vals)[:, :, None]  # whiten^T whiten = cov^-1
+    Fv, std_v, chi2, hidden, res_w = _damped_solve(Av, tau, sigma, config, whiten)
+    B = whiten @ AmC  # (N, 6, 3): C A_m^T cov^-1 = B^T whiten
+    M = -(np.swapaxes(B, -1, -2) @ res_w[..., None])[..., 0]
+    var_m = np.einsum("nii->ni", C) - np.sum(B * B, axis=1)
+    std_m = np.sqrt(np.maximum(var_m, 0.0))
     return np.concatenate([Fv, M], axis=1), np.concatenate([std_v, std_m], axis=1), chi2, hidden
 
 
