@@ -15,18 +15,19 @@ torque, tau_ext = J_tool0(q)^T F, with the model's own kinematics (no ROS).
   model's wrist joints are ~20x better known than its base), and that is no singularity.
 * Contact-point prior (``wrench`` mode, ``lever_arm`` > 0): a contact is a force at a point r
   near tool0, so its moment is M = r x F: perpendicular to F and of size ~ |r| |F|. The solve
-  takes that as a prior on M (std ``lever_arm`` max(|F|, 1 N) across F, a tenth of it along F,
-  F from the point-force solve): three whitened rows L M = 0 appended to W^(1/2) A.
-  Zeroing a small moment (the point force) makes the wrist joints explain it with force, about
-  |M| / 0.1 m of error; leaving it free (6-D) lets the torque noise into the force; the prior
-  keeps the moment a contact point can make and sheds the rest. ``lever_arm`` = 0: point force.
+  takes that as a prior M ~ N(0, C) (std ``lever_arm`` max(|F|, 1 N) across F, a tenth of it
+  along F, F from the point-force solve) and marginalises it: a 3-unknown solve of tau = A_v F + e
+  with Cov(e) = diag(sigma^2) + A_m C A_m^T, M its posterior mean. Zeroing a small moment (the
+  point force) makes the wrist joints explain it with force, about |M| / 0.1 m of error; leaving
+  it free (6-D) lets the torque noise into the force; the prior keeps the moment a contact point
+  can make and sheds the rest. Where the moment's uncertainty would leave a force direction
+  unobservable that the point force keeps, the point force stays. ``lever_arm`` = 0: point force.
 * Moment test (``wrench`` mode): the free moment is kept only where the constraint does not
-  explain it. The objective the constrained solve leaves (|W^(1/2) (A F - tau)|^2, plus |L M|^2
-  with the prior) minus the residual of the 6-D solve is chi-square with 3 dof when the moment is
-  what the constraint allows: M^T (Cov(M) + C)^-1 M of the 6-D solve's M, C the prior's
-  covariance (0 for the point force); below ``moment_test`` the sample gets the constrained
-  solution (less noise in the force), above it (a longer lever arm) the 6-D one. ``moment_test``
-  = 0: always 6-D.
+  explain it. The residual the constrained solve leaves, (A_v F - tau)^T Cov(e)^-1 (A_v F - tau),
+  minus that of the 6-D solve is chi-square with 3 dof when the moment is what the constraint
+  allows: M^T (Cov(M) + C)^-1 M of the 6-D solve's M (C = 0 for the point force); below
+  ``moment_test`` the sample gets the constrained solution (less noise in the force), above it (a
+  longer lever arm, a torsion) the 6-D one. ``moment_test`` = 0: always 6-D.
 * Uncertainty: per-axis standard deviation sqrt(diag(P diag(sigma^2) P^T)), P the solve's map;
   sigma per sample from the calibrated residual spread when the model has one (core).
 * Observability: a direction of the weighted map whose std 1 / s_i exceeds ``max_std`` cannot be
@@ -109,7 +110,7 @@ class WrenchConfig:
     damping: float = 0.05  # lam_max / s_max of the damped least squares
     singular_epsilon: float = 0.02  # no damping while s_min / s_max of J^T stays above it
     zero_samples: int = 50  # raw estimates averaged by zero()
-    moment_test: float = 11.34  # chi-square(3) 99 %: moments below it are taken as 0; 0: off
+    moment_test: float = 11.34  # chi-square(3) 99 %: a moment below it is a contact point's; 0: always 6-D
     max_std: float = 25.0  # a direction known worse than this [N, N m] is unobservable: left out
     lever_arm: float = 0.1  # [m] contacts act within about this of tool0 (moment prior); 0: point force
 
