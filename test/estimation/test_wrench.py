@@ -214,3 +214,11 @@ def test_uncertainty_comes_from_the_model_file_and_old_files_fall_back(robot) ->
     np.testing.assert_allclose(std[0], np.sqrt(np.diag(cov)), rtol=1e-9)
     _, std_old = solve_wrench(J, np.zeros((1, 6)), old.wrench_sigma, six)
     assert np.all(std[0] < std_old[0])
+
+
+def test_lever_arm_is_a_checked_parameter(robot) -> None:
+    """``wrench_lever_arm`` reaches the solve (0: the point force of before) and is range-checked."""
+    assert EstimatorCore(NominalModel(robot), config()).wrench.config.lever_arm == 0.1  # params file
+    assert EstimatorCore(NominalModel(robot), config(wrench_lever_arm=0.0)).wrench.config.lever_arm == 0.0
+    with pytest.raises(ValueError, match="wrench_lever_arm"):
+        config(wrench_lever_arm=-0.1)
