@@ -66,7 +66,7 @@ estimator:
     wrench_damping: 0.05      # damped least squares near singularities (x the largest singular value)
     wrench_moment_test: 11.34 # wrench mode: moments under this chi-square(3) are those of a contact
                               # point (wrench_lever_arm), above it free (6-D)
-    wrench_lever_arm: 0.1     # [m] contacts act within about this of tool0: moment prior M = r x F,
+    wrench_lever_arm: 0.05    # [m] contacts act within about this of tool0: moment prior M = r x F,
                               # |r| ~ this; 0: a point force at tool0 (moments 0)
     wrench_max_std: 25.0      # [N, N m] directions known worse are unobservable: left out (status
                               # on delan/wrench_status, estimated_wrench_status_topic)

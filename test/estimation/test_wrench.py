@@ -218,7 +218,7 @@ def test_uncertainty_comes_from_the_model_file_and_old_files_fall_back(robot) ->
 
 def test_lever_arm_is_a_checked_parameter(robot) -> None:
     """``wrench_lever_arm`` reaches the solve (0: the point force of before) and is range-checked."""
-    assert EstimatorCore(NominalModel(robot), config()).wrench.config.lever_arm == 0.1  # params file
+    assert EstimatorCore(NominalModel(robot), config()).wrench.config.lever_arm == 0.05  # params file
     assert EstimatorCore(NominalModel(robot), config(wrench_lever_arm=0.0)).wrench.config.lever_arm == 0.0
     with pytest.raises(ValueError, match="wrench_lever_arm"):
         config(wrench_lever_arm=-0.1)
