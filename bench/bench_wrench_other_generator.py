@@ -7,11 +7,13 @@ delan-mkf is trained (what ``delan train`` does) on one multi-sine run WITH the 
 the estimator core (``delan replay``'s ``process_batch``) runs on another trajectory with other
 contacts WITHOUT the F/T topic. Reported per tool0 force axis: RMSE while the arm moves (max |qd|
 above the rest threshold) during the pushes (|F| > 1 N) and over all moving samples, and |F| p99 /
-max where nothing pushes; per error source with ``--sources``.
+max where nothing pushes; ``--sources``: the residual's error per joint against the true external
+torque and the force error of the solve fed with the true torque (the default row).
 
     OMP_NUM_THREADS=1 PYTHONPATH=. python bench/bench_wrench_other_generator.py --out /tmp/bwo
     ... --model /tmp/bwo/delan-mkf.pt     # reuse the model of an earlier run (no training)
-    ... --quick                           # 60 s training run, 10 epochs, 40 s test (CI size)
+    ... --quick                           # 60 s training run, 10 epochs, 40 s test (a smoke run)
+    ... --sources                         # where the error comes from
 """
 
 from __future__ import annotations
@@ -86,6 +88,32 @@ def replay(model, rec, cfg: EstimatorConfig):
     return core, core.process_batch(rec.stamps, rec.q, rec.qd, rec.current, None)
 
 
+def error_sources(plant, rec, core, out) -> dict:
+    """Where the error comes from: the residual's error against the true external torque
+    J_true^T F (the generator's own Pinocchio model) per joint, in pushes and without, and the
+    force error of the solve fed with that true torque (model error and noise removed)."""
+    import pinocchio as pin
+
+    from delan_ros.estimation.wrench import solve_wrench
+
+    data = plant.model.createData()
+    J = np.empty((len(rec.q), 6, 6))
+    for k, q in enumerate(rec.q):
+        pin.computeJointJacobians(plant.model, data, q)
+        pin.updateFramePlacements(plant.model, data)
+        J[k] = pin.getFrameJacobian(plant.model, data, plant.tool0, pin.ReferenceFrame.LOCAL)
+    tau = np.einsum("nji,nj->ni", J, rec.wrench)
+    t = (rec.stamps - rec.stamps[0]) * 1e-9
+    moving = (np.abs(rec.qd).max(1) > STANDSTILL) & (t > START)
+    push = np.linalg.norm(rec.wrench[:, :3], axis=1) > PUSH
+    err = out.residual - tau
+    rms = lambda m: np.sqrt(np.mean(err[m] ** 2, 0)).round(3).tolist()  # noqa: E731
+    true_tau, _ = solve_wrench(core.wrench.jacobian(rec.q), tau, core.wrench_sigma, core.wrench.config)
+    return {"residual_error_push_moving": rms(moving & push),
+            "residual_error_free_moving": rms(moving & ~push),
+            "force_rmse_from_true_torque": score(rec, true_tau)["force_rmse_push_moving"]}
+
+
 def calibrate_copy(model_path: Path, model, plant, args) -> Path:
     """A copy of the model calibrated (``delan calibrate``) on a contact-free run of the same arm
     (another trajectory; what ``delan train`` asks for when the training data has F/T forces)."""
@@ -137,6 +165,9 @@ def main() -> None:
         core, out = replay(m, test, cfg)
         row = score(test, out.wrench)
         row["jacobian"], row["sigma"] = core.wrench.source_name, core.wrench_sigma_source
+        if args.sources and name.startswith("delan-mkf wrench"):
+            row["sources"] = error_sources(plant, test, core, out)
+            print("  error sources:", row["sources"], flush=True)
         report["rows"][name] = row
         print(f"{name:28s} force RMSE moving, pushes [N] {row['force_rmse_push_moving']}  "
               f"all moving {row['force_rmse_moving']}  |F| free p99 {row['free_force_p99']} "
