@@ -7,6 +7,7 @@ import random
 from pathlib import Path
 
 import pytest
+from threadpoolctl import threadpool_limits
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = Path(os.environ.get("DELAN_SHARED", REPO.parent / "shared"))
@@ -24,6 +25,18 @@ if "ROS_DOMAIN_ID" not in os.environ or os.environ.get("DELAN_TEST_DOMAIN") == o
     else:
         _domain = random.Random(os.getpid()).randint(1, 100)
     os.environ["ROS_DOMAIN_ID"] = os.environ["DELAN_TEST_DOMAIN"] = str(_domain)
+
+
+# One BLAS / OpenMP thread per test process, as the trainer (TrainConfig.threads), `delan bench` and
+# the reproduce workers already use: .ci/run exports OMP_NUM_THREADS=2, and on the shared 2-core
+# machine a second OpenBLAS / OpenMP thread spinning beside a loopback server, a node process or
+# another job made the small matrix products of training and diagnosis several times slower
+# (test/models under load: 150 s of CPU with 2 threads, 65 s with 1). Set before numpy, scipy and
+# torch load (children inherit it); pools already loaded are limited too. A test may raise the
+# limit for itself (test/models/test_bench_threads.py).
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+threadpool_limits(limits=1)
 
 
 @pytest.fixture(scope="session")
