@@ -49,7 +49,7 @@ def test_estimator_node_with_the_model_answers_real_messages(chain) -> None:
     from delan_ros import topics as T
     from delan_ros.nodes.estimator import EstimatorNode
 
-    from nodes.rosutil import Player, arrays, joint_state, play, spin_until, wrench
+    from nodes.rosutil import Player, arrays, joint_state, play, spin_until, stamp_of, wrench
 
     rec = read_bag(chain["bags"]["check"], robot="ur10e")
     n = len(rec)
@@ -59,7 +59,7 @@ def test_estimator_node_with_the_model_answers_real_messages(chain) -> None:
         node = EstimatorNode(cli_args=["--ros-args", "-p", f"model:={chain['model']}",
                                        "-p", "robot:=ur10e", "-p", "qos_reliability:=reliable",
                                        "-p", "qos_depth:=5000"])
-        player = Player()
+        player = Player(outputs=(T.PREDICTED_CURRENTS,))  # the only output read here
         ex = SingleThreadedExecutor()
         ex.add_node(node)
         ex.add_node(player)
@@ -80,7 +80,8 @@ def test_estimator_node_with_the_model_answers_real_messages(chain) -> None:
             def finished() -> bool:  # every answer in, or none for 5 s (the node skips a few)
                 if len(got) != seen["count"]:
                     seen["count"], seen["since"] = len(got), time.monotonic()
-                return len(got) >= n - 5 or time.monotonic() - seen["since"] > 5.0
+                last_answered = bool(got) and stamp_of(got[-1]) == int(rec.stamps[-1])  # in order
+                return len(got) >= n - 5 or last_answered or time.monotonic() - seen["since"] > 5.0
 
             spin_until(ex, finished, 60.0)
         finally:

@@ -43,18 +43,25 @@ def wrench(stamp_ns: int, w) -> WrenchStamped:
 
 
 class Player(Node):
-    """Publishes input topics; collects the estimator outputs."""
+    """Publishes input topics; collects the estimator outputs (``outputs``: the topics to collect,
+    all four by default; a test that reads only some subscribes to only those, as taking and
+    converting every output message in Python costs more than the estimator's own work)."""
 
-    def __init__(self) -> None:
+    def __init__(self, outputs: tuple[str, ...] | None = None) -> None:
         super().__init__("test_player")
         self.pub = {T.JOINT_STATES: self.create_publisher(JointState, T.JOINT_STATES, QOS),
                     T.MOTOR_CURRENTS: self.create_publisher(JointState, T.MOTOR_CURRENTS, QOS),
                     T.WRENCH: self.create_publisher(WrenchStamped, T.WRENCH, QOS)}
         # the four joint-space outputs and the Bool (the wrench: test_estimator_contact.py)
-        self.got: dict[str, list[Any]] = {t: [] for t in T.OUTPUT_TOPICS if t != T.ESTIMATED_WRENCH}
-        for topic in (T.PREDICTED_CURRENTS, T.EXTERNAL_TORQUE, T.COLLISION_RESIDUAL):
-            self.create_subscription(JointState, topic, self._keep(topic), QOS)
-        self.create_subscription(Bool, T.COLLISION, self._keep(T.COLLISION), QOS)
+        topics = tuple(t for t in T.OUTPUT_TOPICS if t != T.ESTIMATED_WRENCH)
+        if outputs is not None:
+            unknown = set(outputs) - set(topics)
+            assert not unknown, f"Player collects none of {sorted(unknown)}"
+            topics = tuple(outputs)
+        self.got: dict[str, list[Any]] = {t: [] for t in topics}
+        for topic in topics:
+            self.create_subscription(Bool if topic == T.COLLISION else JointState, topic,
+                                     self._keep(topic), QOS)
 
     def _keep(self, topic: str) -> Callable[[Any], None]:
         def cb(msg: Any) -> None:
