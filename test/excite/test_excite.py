@@ -230,13 +230,20 @@ def test_limits_stay_inside_the_robot_limits() -> None:
     np.testing.assert_allclose(limits.velocity, ROBOT.params.max_velocity * 0.5)
 
 
-def test_fixture_source_plays_the_trajectory_as_a_simulated_unit(tmp_path: Path) -> None:
-    from delan_ros.rtde.source import StreamSource
-
-    out = tmp_path / "ex"
+@pytest.fixture(scope="module")
+def excite14(tmp_path_factory) -> Path:
+    """The folder of ``delan excite`` for 14 s (the own-arm chain's CI size), written once and
+    read by the tests below."""
+    out = tmp_path_factory.mktemp("excite14") / "ex"
     assert main(["excite", "--robot", "ur10e", "--duration", "14", "--block", "5", "--ramp-speed",
                  "0.5", "--out", str(out), "--no-progress"]) == 0
-    path = out / O.TRAJECTORY_FILE
+    return out
+
+
+def test_fixture_source_plays_the_trajectory_as_a_simulated_unit(excite14: Path, tmp_path: Path) -> None:
+    from delan_ros.rtde.source import StreamSource
+
+    path = excite14 / O.TRAJECTORY_FILE
     b = [0.9, 1.2, 0.6, 0.25, 0.25, 0.2]
     src = StreamSource.from_trajectory(path, "ur10e", preset_name="ideal", noise=False,
                                        effects={"viscous_friction": {"b": b}})
@@ -255,13 +262,10 @@ def test_fixture_source_plays_the_trajectory_as_a_simulated_unit(tmp_path: Path)
         StreamSource.from_trajectory(bad, "ur10e")
 
 
-def test_rtde_serve_plays_a_trajectory_file(tmp_path: Path, capsys) -> None:
+def test_rtde_serve_plays_a_trajectory_file(excite14: Path, capsys) -> None:
     from delan_ros.rtde.fixture import free_loopback_host
 
-    out = tmp_path / "ex"
-    assert main(["excite", "--robot", "ur10e", "--duration", "14", "--block", "5", "--ramp-speed",
-                 "0.5", "--out", str(out), "--no-progress"]) == 0
-    path = str(out / O.TRAJECTORY_FILE)
+    path = str(excite14 / O.TRAJECTORY_FILE)
     assert main(["rtde-serve", "--trajectory", path, "--bag", path]) == 1
     assert "not both" in capsys.readouterr().err
     try:
