@@ -105,8 +105,10 @@ def test_viscous_and_offset_are_both_found(ur10e):
 
 
 def test_permuted_joints_are_a_data_problem_not_a_confident_effect(ur10e):
-    # joint names permuted against the values: a 5x drive gain was reported with confidence 1.00
-    rec = indgen.record("ur10e", {}, 16, rate=125.0)
+    # joint names permuted against the values: a 5x drive gain was reported with confidence 1.00.
+    # 30 s runs (the default is 60 s): the 5x gain still comes first and is refused, the swap is
+    # found 3197x better (3795x at 60 s; joint_order.FACTOR is 3), in 3 s of CPU instead of 20
+    rec = indgen.record("ur10e", {}, 16, rate=125.0, duration=30.0)
     data = rec.data
     data.current = data.current[:, [1, 0, 2, 3, 4, 5]].copy()
     result = diagnose(ur10e, data)
