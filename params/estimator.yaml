@@ -66,8 +66,9 @@ estimator:
     wrench_damping: 0.05      # damped least squares near singularities (x the largest singular value)
     wrench_moment_test: 11.34 # wrench mode: moments under this chi-square(3) are those of a contact
                               # point (wrench_lever_arm), above it free (6-D)
-    wrench_lever_arm: 0.05    # [m] contacts act within about this of tool0: moment prior M = r x F,
-                              # |r| ~ this; 0: a point force at tool0 (moments 0)
+    wrench_lever_arm: 0.0     # [m] > 0: contacts act within about this of tool0, moment prior M = r x F,
+                              # |r| ~ this; 0: a point force at tool0 (moments 0). 0 on the real-data
+                              # benchmark's verdict (0.05: 20 N z error 6.8 instead of 5.0 N, docs/estimation.md)
     wrench_max_std: 25.0      # [N, N m] directions known worse are unobservable: left out (status
                               # on delan/wrench_status, estimated_wrench_status_topic)
     wrench_gate: true         # calibrated model: the wrench is 0 while no contact is detected

@@ -79,7 +79,7 @@ class EstimatorConfig:
     wrench_source: str = "residual"  # joint torque it is solved from: residual / external_torque
     wrench_damping: float = 0.05  # damped least squares near singularities (lam_max)
     wrench_moment_test: float = 11.34  # wrench mode: moments under this chi-square(3): a contact point's; 0: off
-    wrench_lever_arm: float = 0.05  # [m] contacts within about this of tool0 (moment prior); 0: point force
+    wrench_lever_arm: float = 0.0  # [m] contacts within about this of tool0 (moment prior); 0: point force
     sync: SyncPolicy = field(default_factory=SyncPolicy)
 
     def __post_init__(self) -> None:

@@ -112,7 +112,7 @@ class WrenchConfig:
     zero_samples: int = 50  # raw estimates averaged by zero()
     moment_test: float = 11.34  # chi-square(3) 99 %: a moment below it is a contact point's; 0: always 6-D
     max_std: float = 25.0  # a direction known worse than this [N, N m] is unobservable: left out
-    lever_arm: float = 0.05  # [m] contacts act within about this of tool0 (moment prior); 0: point force
+    lever_arm: float = 0.0  # [m] contacts act within about this of tool0 (moment prior); 0: point force
 
     def __post_init__(self) -> None:
         if self.mode not in WRENCH_MODES:

@@ -148,7 +148,7 @@ def test_moment_kept_only_where_significant(robot) -> None:
     assert np.mean(kept) > 0.95
     six, _ = solve_wrench(J, tau, sigma, WrenchConfig(moment_test=0.0))
     np.testing.assert_allclose(est[kept], six[kept])
-    for cfg in (WrenchConfig(lever_arm=0.0), WrenchConfig()):  # also with the contact-point prior
+    for cfg in (WrenchConfig(lever_arm=0.0), WrenchConfig(lever_arm=0.05)):  # also with the contact-point prior
         est, _ = solve_wrench(J, tau, sigma, cfg)
         assert np.sqrt(np.mean((est[:, 3:] - F[:, 3:]) ** 2, 0)).max() < 1.0  # of 5 N m
 
@@ -170,11 +170,11 @@ def test_contact_point_moment_does_not_leak_into_the_force(robot) -> None:
     sigma = np.array([1.0, 1.0, 0.4, 0.15, 0.15, 0.15])  # N m, as a trained delan-mkf's
     tau = np.einsum("nji,nj->ni", J, np.c_[force, np.cross(r, force)]) + rng.normal(size=(n, 6)) * sigma
     rmse = lambda cfg: np.sqrt(np.mean((solve_wrench(J, tau, sigma, cfg)[0][:, :3] - force) ** 2, 0))  # noqa: E731
-    prior = rmse(WrenchConfig())
+    prior = rmse(WrenchConfig(lever_arm=0.05))
     assert np.all(prior < 0.85 * rmse(WrenchConfig(lever_arm=0.0))), prior  # the switch of before
     assert np.all(prior < rmse(WrenchConfig(moment_test=0.0))), prior  # 6-D
     assert np.all(prior < rmse(WrenchConfig(mode="force"))), prior  # point force
-    std = solve_wrench(J, tau, sigma, WrenchConfig())[1][:, :3]
+    std = solve_wrench(J, tau, sigma, WrenchConfig(lever_arm=0.05))[1][:, :3]
     assert np.all(prior < 1.1 * np.sqrt(np.mean(std ** 2, 0))), (prior, std)  # honest std
 
 
@@ -218,7 +218,7 @@ def test_uncertainty_comes_from_the_model_file_and_old_files_fall_back(robot) ->
 
 def test_lever_arm_is_a_checked_parameter(robot) -> None:
     """``wrench_lever_arm`` reaches the solve (0: the point force of before) and is range-checked."""
-    assert EstimatorCore(NominalModel(robot), config()).wrench.config.lever_arm == 0.05  # params file
-    assert EstimatorCore(NominalModel(robot), config(wrench_lever_arm=0.0)).wrench.config.lever_arm == 0.0
+    assert EstimatorCore(NominalModel(robot), config()).wrench.config.lever_arm == 0.0  # params file
+    assert EstimatorCore(NominalModel(robot), config(wrench_lever_arm=0.05)).wrench.config.lever_arm == 0.05
     with pytest.raises(ValueError, match="wrench_lever_arm"):
         config(wrench_lever_arm=-0.1)
