@@ -254,7 +254,10 @@ class Effect:
         Default: :meth:`advance` row by row."""
         out = np.empty(np.shape(q))
         for k, q_k in enumerate(np.asarray(q, dtype=float)):
-            state = self.start_state(p) if q_from is None else self.advance(state, q_from, q_k, p)
+            if q_from is None or state is None:
+                state = self.start_state(p)
+            else:
+                state = self.advance(state, q_from, q_k, p)
             out[k], q_from = state, q_k
         return out
 
