@@ -137,7 +137,9 @@ def test_quick_preset_trades_grid_points_for_distinct_moves() -> None:
         d = c["train_data"]
         assert c["train"]["cap_clock"] == "cpu" and c["train"]["epochs"] == QUICK.epochs == 30, c
         if d["source"] == "sim":
-            assert d["trajectories"] >= 200 and d["trajectories"] * d["duration"] * d["rate_hz"] <= 24_000, d
+            # 10-12k samples per set; the transport task (noise, the FK net from scratch) 4x the moves
+            budget = 48_000 if d.get("scenario") == "transport" else 24_000
+            assert d["trajectories"] >= 200 and d["trajectories"] * d["duration"] * d["rate_hz"] <= budget, d
             assert all(t["trajectories"] >= 20 for t in c.get("tests", {}).values()), c
         else:
             assert (d["max_files"], d["resample_hz"]) == (None, 50.0)  # every file of the split
