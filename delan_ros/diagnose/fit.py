@@ -280,20 +280,13 @@ def _zeros(name: str, cols: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
 def _line_search(loss: Callable[[float], float], lo: float, hi: float, n_grid: int,
                  log: bool = False) -> float:
     """Minimise a 1-D loss on [lo, hi]: grid, then golden-section refinement around the two best
-    local minima of the grid (a coarse grid can put the best node in the wrong basin)."""
-    to = np.log if log else (lambda v: v)
-    back = np.exp if log else (lambda v: v)
-    grid = np.linspace(to(lo), to(hi), n_grid)
-    values = np.array([loss(float(back(g))) for g in grid])
-    minima = [k for k in range(n_grid) if (k == 0 or values[k] <= values[k - 1])
-              and (k == n_grid - 1 or values[k] <= values[k + 1])]
-    best = [(float(values[k]), float(grid[k])) for k in minima]
-    ranked = sorted(minima, key=lambda k: values[k])
-    near = 0.1 * (float(np.max(values)) - float(values[ranked[0]]))  # a rival basin's margin
-    for k in [ranked[0]] + [k for k in ranked[1:2] if values[k] - values[ranked[0]] <= near]:
-        best += _golden(lambda x: loss(float(back(x))), grid[max(k - 1, 0)],
-                        grid[min(k + 1, n_grid - 1)])
-    return float(back(min(best)[1]))
+    local minima of the grid (a coarse grid can put the best node in the wrong basin); the
+    one-joint case of :func:`_line_search_joints`."""
+    one = np.ones(1, dtype=bool)
+    found = _line_search_joints(lambda v: np.array([loss(float(v[0]))]), np.array([lo], dtype=float),
+                                one, np.array([lo], dtype=float), np.array([hi], dtype=float), n_grid,
+                                log=log)
+    return float(found[0])
 
 
 def _quantized(value: Any, quantum: float | None) -> Any:
@@ -342,17 +335,21 @@ def _search_joints(ctx: Context, solver: _Solver, name: str, mask: np.ndarray,
 
 
 def _line_search_joints(loss: Callable[[np.ndarray], np.ndarray], start: np.ndarray,
-                        free: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_grid: int) -> np.ndarray:
-    """:func:`_line_search` (log scale) of every joint in ``free`` at once: ``loss(values (dof,))``
-    gives the per-joint losses, each joint's value moves on its own grid on [lo_j, hi_j] and its
-    own golden sections; the joints outside ``free`` stay at ``start``."""
+                        free: np.ndarray, lo: np.ndarray, hi: np.ndarray, n_grid: int,
+                        log: bool = True) -> np.ndarray:
+    """Grid and golden-section search of every joint in ``free`` at once (``log``: on a log
+    scale): ``loss(values (dof,))`` gives the per-joint losses, each joint's value moves on its own
+    grid on [lo_j, hi_j] and is refined around its best (and a rival) local minimum by its own
+    golden sections; the joints outside ``free`` stay at ``start``."""
     if not np.any(free):
         return start.copy()
+    to = np.log if log else (lambda v: v)
+    back = np.exp if log else (lambda v: v)
     joints = np.flatnonzero(free)
-    grid = np.log(lo)[None] + np.linspace(0.0, 1.0, n_grid)[:, None] * np.log(hi / lo)[None]
+    grid = np.linspace(to(lo), to(hi), n_grid)  # (n_grid, dof)
 
     def at(x: np.ndarray) -> np.ndarray:
-        return loss(np.where(free, np.exp(x), start))
+        return loss(np.where(free, back(x), start))
 
     values = np.array([at(g) for g in grid])  # (n_grid, dof)
     best = [[(float(values[k, j]), float(grid[k, j])) for k in range(n_grid)] for j in range(start.size)]
@@ -377,14 +374,14 @@ def _line_search_joints(loss: Callable[[np.ndarray], np.ndarray], start: np.ndar
                 best[j].append((float(f[j]), float(x[j])))
     out = start.copy()
     for j in joints:
-        out[j] = float(np.exp(min(best[j])[1]))
+        out[j] = float(back(min(best[j])[1]))
     return out
 
 
 def _golden_joints(loss: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: np.ndarray,
                    steps: int = 10) -> list[tuple[np.ndarray, np.ndarray]]:
-    """:func:`_golden` on per-joint intervals [a_j, b_j] at once (``loss`` gives per-joint losses):
-    its last two (losses, x) pairs."""
+    """Golden-section search on per-joint intervals [a_j, b_j] at once (``loss`` gives per-joint
+    losses): its last two (losses, x) pairs."""
     ratio = (np.sqrt(5.0) - 1.0) / 2.0
     c, d = b - ratio * (b - a), a + ratio * (b - a)
     fc, fd = loss(c), loss(d)
@@ -395,24 +392,6 @@ def _golden_joints(loss: Callable[[np.ndarray], np.ndarray], a: np.ndarray, b: n
         f_new = loss(new)
         c, d = np.where(left, new, d), np.where(left, c, new)
         fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
-    return [(fc, c), (fd, d)]
-
-
-def _golden(loss: Callable[[float], float], a: float, b: float, steps: int = 10
-            ) -> list[tuple[float, float]]:
-    """Golden-section search on [a, b]: its last two (loss, x) pairs."""
-    ratio = (np.sqrt(5.0) - 1.0) / 2.0
-    c, d = b - ratio * (b - a), a + ratio * (b - a)
-    fc, fd = loss(c), loss(d)
-    for _ in range(steps):
-        if fc < fd:
-            b, d, fd = d, c, fc
-            c = b - ratio * (b - a)
-            fc = loss(c)
-        else:
-            a, c, fc = c, d, fd
-            d = a + ratio * (b - a)
-            fd = loss(d)
     return [(fc, c), (fd, d)]
 
 
