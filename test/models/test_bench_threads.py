@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import time
+import subprocess
+import sys
 
-import numpy as np
 import torch
 from threadpoolctl import threadpool_info, threadpool_limits
 
@@ -24,12 +24,6 @@ def test_one_thread_limits_torch_and_blas_and_restores_them() -> None:
             with one_thread() as pools:
                 assert set(_blas_threads()) == {1} and torch.get_num_threads() == 1
                 assert pools and all(p["num_threads"] == 1 for p in pools)
-                a = np.random.default_rng(0).normal(size=(400, 400))
-                t0, c0 = time.perf_counter(), time.process_time()
-                for _ in range(20):
-                    a @ a
-                wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-                assert cpu <= 1.25 * wall + 0.02  # one thread cannot use more CPU than wall time
             assert set(_blas_threads()) == {2} and torch.get_num_threads() == 2
         finally:
             torch.set_num_threads(1)
@@ -39,3 +33,28 @@ def test_report_says_which_pools_ran_on_one_thread() -> None:
     row = {"batch1_us": 10.0, "batch1000_us": 1.0, "batch1_cpu_us": 9.0, "batch1000_cpu_us": 0.9}
     text = format_report({"inference": {"x": row}, "thread_pools": {"openblas (libopenblas)": 1}})
     assert "threads: torch 1, openblas (libopenblas) 1" in text and "9.0 /   0.90" in text
+
+
+# Run in a fresh interpreter: process CPU time counts every thread, and threads other tests leave behind
+# (executors, loggers) would be counted as BLAS work here.
+_CPU_PROBE = """
+import time, numpy as np
+from threadpoolctl import threadpool_limits
+from delan_ros.models.bench import one_thread
+a = np.random.default_rng(0).normal(size=(600, 600))
+def cpu_per_wall():
+    t0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(20):
+        a @ a
+    return (time.process_time() - c0) / (time.perf_counter() - t0)
+with threadpool_limits(limits=2):
+    with one_thread():
+        print(cpu_per_wall())
+"""
+
+
+def test_matrix_products_use_one_core_inside() -> None:
+    out = subprocess.run([sys.executable, "-c", _CPU_PROBE], capture_output=True, text=True, timeout=120,
+                         check=True)
+    ratio = float(out.stdout.strip().splitlines()[-1])
+    assert ratio <= 1.25  # one thread cannot use more CPU than wall time (two would give about 2)
