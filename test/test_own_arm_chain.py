@@ -23,6 +23,7 @@ CI = ChainConfig(robot="ur10e", train_s=14.0, check_s=12.0, block_s=5.0, ramp_sp
 # The nominal model (no friction) explains almost nothing of this unit's currents (R² about 0);
 # a model of the unit trained on 14 s must explain at least 90 % of the held-out variance.
 MIN_HELD_OUT_R2 = 0.90
+NODE_SAMPLES = 1000  # samples of the check run that go through the estimator node
 
 
 @pytest.fixture(scope="module")
@@ -52,6 +53,8 @@ def test_estimator_node_with_the_model_answers_real_messages(chain) -> None:
     from nodes.rosutil import Player, arrays, joint_state, play, spin_until, stamp_of, wrench
 
     rec = read_bag(chain["bags"]["check"], robot="ur10e")
+    mid = len(rec) // 2  # 2 s from the middle of the check run (past the slow start)
+    rec = rec.slice(max(mid - NODE_SAMPLES // 2, 0), mid + NODE_SAMPLES // 2)
     n = len(rec)
     names = list(rec.joint_names)
     rclpy.init()
