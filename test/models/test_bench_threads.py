@@ -36,25 +36,31 @@ def test_report_says_which_pools_ran_on_one_thread() -> None:
 
 
 # Run in a fresh interpreter: process CPU time counts every thread, and threads other tests leave behind
-# (executors, loggers) would be counted as BLAS work here.
+# (executors, loggers) would be counted as BLAS work here. The share of the CPU time spent outside the
+# calling thread does not depend on the load (wall time would).
 _CPU_PROBE = """
 import time, numpy as np
 from threadpoolctl import threadpool_limits
 from delan_ros.models.bench import one_thread
 a = np.random.default_rng(0).normal(size=(600, 600))
-def cpu_per_wall():
-    t0, c0 = time.perf_counter(), time.process_time()
-    for _ in range(20):
+def share_outside_this_thread():
+    a @ a  # a pool just resized starts its workers (and they spin a while after a product)
+    time.sleep(0.5)
+    c0, t0 = time.process_time(), time.thread_time()
+    for _ in range(30):
         a @ a
-    return (time.process_time() - c0) / (time.perf_counter() - t0)
+    cpu = time.process_time() - c0
+    return (cpu - (time.thread_time() - t0)) / cpu
 with threadpool_limits(limits=2):
     with one_thread():
-        print(cpu_per_wall())
+        one = share_outside_this_thread()
+    print(share_outside_this_thread(), one)
 """
 
 
 def test_matrix_products_use_one_core_inside() -> None:
     out = subprocess.run([sys.executable, "-c", _CPU_PROBE], capture_output=True, text=True, timeout=120,
                          check=True)
-    ratio = float(out.stdout.strip().splitlines()[-1])
-    assert ratio <= 1.25  # one thread cannot use more CPU than wall time (two would give about 2)
+    two, one = (float(v) for v in out.stdout.split()[-2:])
+    assert two > 0.2  # the probe sees a second BLAS thread when there is one
+    assert one < 0.05  # inside, the products run on the calling thread alone
