@@ -20,41 +20,37 @@ def per_joint(values: dict[int, float]) -> np.ndarray:
     return out
 
 
-def run_case(seed: int, size: int | None = None):
-    case = randomsuite.make_case(seed, size)
-    rec = randomsuite.record(case)
-    result = diagnose(load_robot(case.robot), rec.data)
-    return case, result, randomsuite.score(case, rec, result)
-
-
 @pytest.fixture(scope="module")
 def ur10e():
     return load_robot("ur10e")
 
 
-def test_negligible_joints_are_not_reported():
+@pytest.mark.case(20023)
+def test_negligible_joints_are_not_reported(diagnosed_case):
     # offset 0.15 A on joint 4 + a 7 deg tilt: the offset first took joints 0 and 1 (+-0.002 A)
-    case, result, row = run_case(20023)
+    case, result, row = diagnosed_case
     found = {f.effect: f for f in result.findings}
     assert set(found) == {"current_offset", "gravity_tilt"}, list(found)
     assert found["current_offset"].joints == case.joints["current_offset"] == [4]
     assert row["right"], row
 
 
-def test_pair_members_keep_their_own_joints():
+@pytest.mark.case(20010)
+def test_pair_members_keep_their_own_joints(diagnosed_case):
     # viscous on joints 3, 4 and Coulomb on joint 3 found as a pair: Coulomb was reported on 3 and 4
-    case, result, row = run_case(20010)
+    case, result, row = diagnosed_case
     found = {f.effect: f for f in result.findings}
     assert found["coulomb_friction"].joints == case.joints["coulomb_friction"] == [3]
     assert found["viscous_friction"].joints == case.joints["viscous_friction"] == [3, 4]
     assert row["right"], row
 
 
-def test_no_spurious_gain_beside_true_effects():
+@pytest.mark.case(20030)
+def test_no_spurious_gain_beside_true_effects(diagnosed_case):
     # gain error + Stribeck on 0, 3, 5 + 39 ms delay: a -11 % gain on joint 5 (where only friction
     # acts) or no gain at all came back (the case's gain moved from joint 0 to joint 1 when the ptp
     # family gained dwells: the joints with a large enough current changed)
-    case, result, row = run_case(20030)
+    case, result, row = diagnosed_case
     found = {f.effect: f for f in result.findings}
     assert found["drive_gain_error"].joints == case.joints["drive_gain_error"] == [1]
     gain = found["drive_gain_error"].parameters["gain"]
@@ -136,16 +132,17 @@ def test_permuted_joints_are_a_data_problem_not_a_confident_effect(ur10e):
     # judged on the loss of all joints, so the delay did not beat it and viscous friction stood in
     (70018, "a delay beats its mirror image on the joints it acts on"),
 ])
-def test_combined_effects_found_exactly(seed, why):
-    case, result, row = run_case(seed)
+def test_combined_effects_found_exactly(seed, why, diagnosed_case):
+    case, result, row = diagnosed_case
     assert row["right"], (why, case.params, [(f.effect, f.joints, f.parameters) for f in result.findings])
 
 
-def test_implausible_fit_before_the_right_effect_is_not_a_data_problem():
+@pytest.mark.case(20090)
+def test_implausible_fit_before_the_right_effect_is_not_a_data_problem(diagnosed_case):
     # Stribeck on joints 2, 3 + viscous on 0, 2 (500 Hz): viscous + Coulomb came first with a
     # negative b on joints 2, 3 (it stood in for the Stribeck hump); the whole effect was excluded,
     # two false data problems were raised and only Coulomb was reported
-    case, result, row = run_case(20090)
+    case, result, row = diagnosed_case
     assert not result.data_problems, result.data_problems
     assert row["right"], [(f.effect, f.joints, f.parameters) for f in result.findings]
 
@@ -169,11 +166,12 @@ def test_excluded_joint_comes_back_where_its_fit_is_plausible():
     assert joints.get("stribeck") == case.joints["stribeck"] == [2, 3], joints
 
 
-def test_look_alike_judged_on_its_own_joint():
+@pytest.mark.case(40113)
+def test_look_alike_judged_on_its_own_joint(diagnosed_case):
     # asymmetric Coulomb on joint 2 beside a 60 ms delay and viscous friction (500 Hz): Coulomb +
     # an offset (confidence 0.00) stood in for it, because the asymmetry's gain was measured
     # against the loss of all joints
-    case, result, row = run_case(40113)
+    case, result, row = diagnosed_case
     assert row["right"], [(f.effect, f.joints, f.parameters, f.confidence) for f in result.findings]
     assert all(f.confidence >= 0.5 for f in result.findings)
 

@@ -6,10 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-from delan_ros.diagnose import diagnose
-from delan_ros.robot import load_robot
 
-from . import randomsuite
 
 #: (seed, hidden effects, robot): a clean run, singles, pairs, a UR5e, triples on coloured and white
 #: noise (seeds outside the benchmark's).
@@ -18,11 +15,8 @@ SAMPLE = [(31001, 0, None), (31025, 1, None), (31013, 1, None), (31012, 2, None)
 
 
 @pytest.mark.parametrize("seed,size,robot", SAMPLE)
-def test_random_case_is_diagnosed_right(seed, size, robot):
-    case = randomsuite.make_case(seed, size, robot)
-    rec = randomsuite.record(case)
-    result = diagnose(load_robot(case.robot), rec.data)
-    row = randomsuite.score(case, rec, result)
+def test_random_case_is_diagnosed_right(seed, size, robot, diagnosed_case):
+    case, result, row = diagnosed_case
     assert row["right"], (case.label, case.params, case.joints,
                           [(f.effect, f.joints, f.parameters) for f in result.findings], row)
     # a confident finding is a right one (calibration on the benchmark: docs/diagnose.md)
