@@ -215,7 +215,12 @@ def _check_ranges(**values: Any) -> None:
 
 
 def _finite(*arrays: np.ndarray) -> bool:
-    return all(bool(np.isfinite(a).all()) for a in arrays)
+    """Every value finite (one ufunc and one count per array: cheap at batch 1)."""
+    for a in arrays:
+        ok = np.isfinite(a)
+        if np.count_nonzero(ok) != ok.size:
+            return False
+    return True
 
 
 class EstimatorCore:

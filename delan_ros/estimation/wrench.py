@@ -80,8 +80,8 @@ def tool_jacobian(model: Any, robot: Any) -> tuple[Jacobian, str]:
 
     def nominal(q: np.ndarray) -> np.ndarray:
         q = np.ascontiguousarray(q, dtype=float)
-        return np.stack([pin.computeFrameJacobian(robot.model, robot.data, qk, robot.tool0_id, local)
-                         for qk in q])
+        J = [pin.computeFrameJacobian(robot.model, robot.data, qk, robot.tool0_id, local) for qk in q]
+        return np.array(J[0], order="C")[None] if len(J) == 1 else np.stack(J)  # one row: no stack
 
     return nominal, "nominal"
 
@@ -89,13 +89,15 @@ def tool_jacobian(model: Any, robot: Any) -> tuple[Jacobian, str]:
 def cached_jacobian(jacobian: Jacobian) -> Jacobian:
     """``jacobian`` remembering its last call: the contact test's force statistic and the wrench
     ask for the same rows one after the other, so they are computed once."""
-    last: list[np.ndarray] = []
+    last: list[Any] = []  # (shape, dtype, bytes) of the last q, its Jacobian
 
     def cached(q: np.ndarray) -> np.ndarray:
-        if last and last[0].shape == q.shape and np.array_equal(last[0], q):
+        q = np.asarray(q)
+        key = (q.shape, q.dtype, q.tobytes())  # cheaper than array_equal at batch 1
+        if last and last[0] == key:
             return last[1]
         J = jacobian(q)
-        last[:] = [np.array(q, copy=True), J]
+        last[:] = [key, J]
         return J
 
     return cached
@@ -128,12 +130,15 @@ class WrenchConfig:
 
 
 def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig,
-                  whiten: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+                  whiten: np.ndarray | None = None, spread: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, ...]:
     """Weighted selectively damped least squares of tau = A x (A (N, 6, k)): x (N, k), its std
     (N, k), the weighted squared residual |W^(1/2) (A x - tau)|^2 (N,), the number of directions
     left out as unobservable (N,) and the weighted residual vector (N, 6). ``whiten`` (N, 6, 6):
     W^(1/2) of a full noise covariance (its inverse square root) instead of diag(1 / sigma); sigma
-    (N, 6) still sets the damping threshold."""
+    (N, 6) still sets the damping threshold. ``spread``: min(w) / max(w) per row (N, 1) when the
+    caller has it (:func:`_weight_spread` of the same sigma). Written for batch 1 too (the node's
+    per-sample path): reductions as ufunc ``reduce`` / ``count_nonzero``, no boolean-mask writes."""
     w = 1.0 / sigma
     if whiten is None:
         Aw, tau_w = A * w[:, :, None], tau * w
@@ -143,10 +148,11 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     s_max = s[:, :1]
     # the weights alone spread the spectrum by up to max(w) / min(w): scaled so, no damping while
     # s_min / s_max of A itself stays above singular_epsilon
-    spread = w.min(1, keepdims=True) / w.max(1, keepdims=True)
+    if spread is None:
+        spread = _weight_spread(w)
     rho, eps = s / s_max, config.singular_epsilon * spread
     damped = rho < eps
-    if damped.any():
+    if np.count_nonzero(damped):
         lam2 = np.where(damped, (config.damping * s_max) ** 2 * (1.0 - (rho / eps) ** 2), 0.0)
         inv = s / (s * s + lam2)
     else:
@@ -154,17 +160,23 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     # honest output: a direction whose std (1 / s_i of the weighted map) exceeds max_std is not
     # observable from these torques: projected out (0) instead of published with full confidence
     hidden = s * config.max_std < 1.0
-    any_hidden = hidden.any()
+    any_hidden = np.count_nonzero(hidden)
     if any_hidden:
         inv = np.where(hidden, 0.0, inv)
     # x = V diag(inv) U^T tau_w: Pw (N, k, 6) on the whitened torques (unit covariance)
-    Pw = (np.swapaxes(Vt, -1, -2) * inv[:, None, :]) @ np.swapaxes(U, -1, -2)
+    Pw = (Vt.transpose(0, 2, 1) * inv[:, None, :]) @ U.transpose(0, 2, 1)
     x = (Pw @ tau_w[..., None])[..., 0]
-    var = np.sum(Pw * Pw, axis=2)
+    var = np.add.reduce(Pw * Pw, axis=2)
     if any_hidden:  # the left-out directions: unknown beyond max_std
         var = var + np.einsum("nki,nk->ni", Vt ** 2, np.where(hidden, config.max_std ** 2, 0.0))
     res_w = (Aw @ x[..., None])[..., 0] - tau_w
-    return x, np.sqrt(var), np.sum(res_w * res_w, axis=1), hidden.sum(axis=1), res_w
+    return (x, np.sqrt(var), np.add.reduce(res_w * res_w, axis=1),
+            np.count_nonzero(hidden, axis=1), res_w)
+
+
+def _weight_spread(w: np.ndarray) -> np.ndarray:
+    """min(w) / max(w) per row (N, 1) of the weights w = 1 / sigma (N, 6)."""
+    return np.minimum.reduce(w, axis=1, keepdims=True) / np.maximum.reduce(w, axis=1, keepdims=True)
 
 
 def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: WrenchConfig
@@ -173,19 +185,26 @@ def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wren
     external joint torques tau (N, 6) [N m]; sigma (6,) or (N, 6) per-joint torque std [N m]."""
     J = np.asarray(J, dtype=float)
     tau = np.asarray(tau, dtype=float)
-    sigma = np.broadcast_to(np.asarray(sigma, dtype=float), tau.shape)
+    sigma = np.asarray(sigma, dtype=float)
+    if sigma.shape != tau.shape:
+        sigma = np.broadcast_to(sigma, tau.shape)
     A = np.swapaxes(J, -1, -2)  # (N, 6 joints, 6): tau = A F
-    Fv, std_v, chi2_v, hidden_v, _ = _damped_solve(A[:, :, :3], tau, sigma, config)
+    spread = _weight_spread(1.0 / sigma)  # the same weights in every solve below
+    Fv, std_v, chi2_v, hidden_v, _ = _damped_solve(A[:, :, :3], tau, sigma, config, spread=spread)
     if config.mode == "force":
         zero = np.zeros_like(Fv)
         return np.concatenate([Fv, zero], axis=1), np.concatenate([std_v, zero], axis=1)
     if config.moment_test <= 0:
-        return _damped_solve(A, tau, sigma, config)[:2]
+        return _damped_solve(A, tau, sigma, config, spread=spread)[:2]
     if config.lever_arm <= 0:  # a point force at tool0 (moments 0) unless the moment is significant
-        F, std, chi2 = _damped_solve(A, tau, sigma, config)[:3]
+        F, std, chi2 = _damped_solve(A, tau, sigma, config, spread=spread)[:3]
         point = (chi2_v - chi2) < config.moment_test
-        F[point, :3], F[point, 3:] = Fv[point], 0.0
-        std[point, :3] = std_v[point]
+        n_point = np.count_nonzero(point)
+        if n_point == point.shape[0]:  # every row (batch 1: the usual case): slices, no masks
+            F[:, :3], F[:, 3:], std[:, :3] = Fv, 0.0, std_v
+        elif n_point:
+            F[point, :3], F[point, 3:] = Fv[point], 0.0
+            std[point, :3] = std_v[point]
         return F, std
     # the moment a contact point near tool0 makes (the point force where that moment's
     # uncertainty leaves a force direction unobservable that the point force's does not)
@@ -198,7 +217,8 @@ def solve_wrench(J: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wren
     # level the constrained solution stands without it)
     test = chi2_c >= config.moment_test
     if test.any():
-        F6, std6, chi2 = _damped_solve(A[test], tau[test], sigma[test], config)[:3]
+        F6, std6, chi2 = _damped_solve(A[test], tau[test], sigma[test], config,
+                                       spread=spread[test])[:3]
         free = (chi2_c[test] - chi2) >= config.moment_test
         rows = np.flatnonzero(test)[free]
         F[rows], std[rows] = F6[free], std6[free]
@@ -270,7 +290,10 @@ class WrenchEstimator:
         """Bias-corrected wrenches (N, 6) and per-axis std (N, 6) for rows q, tau (N, 6); sigma
         (N, 6): per-sample joint torque std (the calibrated residual spread), else the model's."""
         q, tau = np.atleast_2d(q), np.atleast_2d(tau)
-        sig = self.sigma if sigma is None else np.atleast_2d(sigma)
+        return self._run(q, tau, self.sigma if sigma is None else np.atleast_2d(sigma))
+
+    def _run(self, q: np.ndarray, tau: np.ndarray, sig: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`run` of rows already 2-D (q, tau (N, 6), sig (6,) or (N, 6))."""
         raw, std = solve_wrench(self.jacobian(q), tau, sig, self.config)
         self._recent.extend(raw[-self._recent.maxlen:])
         if len(std):
@@ -280,7 +303,7 @@ class WrenchEstimator:
     def update(self, q: np.ndarray, tau: np.ndarray, sigma: np.ndarray | None = None
                ) -> tuple[np.ndarray, np.ndarray]:
         """One sample: wrench (6,) and std (6,)."""
-        F, std = self.run(q[None], tau[None], None if sigma is None else sigma[None])
+        F, std = self._run(q[None], tau[None], self.sigma if sigma is None else sigma[None])
         return F[0], std[0]
 
     def zero(self) -> np.ndarray:
