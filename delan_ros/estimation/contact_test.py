@@ -174,7 +174,7 @@ class ContactTest:
             z = dev / sigma
             norm = np.sqrt(np.sum(z * z, axis=1))
         else:
-            if not np.all(np.isfinite(force)):
+            if np.count_nonzero(np.isfinite(force)) != force.size:
                 raise ValueError("contact_statistic force needs the tool Jacobian (use_jacobian)")
             norm = np.sqrt(force)
         return np.maximum(np.abs(dev), 1e-12) * (np.sqrt(level) / np.maximum(norm, 1e-12))[:, None]
@@ -186,7 +186,7 @@ class ContactTest:
         the flag down and skips the detector."""
         thr = self._thresholds(dev, sigma, force, regimes)
         z = dev / sigma
-        quiet = (np.abs(dev) <= thr).all(axis=1).tolist()  # NaN: not quiet (the detector resets)
+        quiet = np.logical_and.reduce(np.abs(dev) <= thr, axis=1).tolist()  # NaN: not quiet (the detector resets)
         det = self.detector
         stamp_list = stamps.tolist()
         for k, stamp in enumerate(stamp_list):

@@ -578,20 +578,25 @@ class EstimatorCore:
                 if len(self._rate_steps) >= 50:
                     self._adopt_rate(np.array(self._rate_steps))
         self._last_ns = stamp
-        with np.errstate(all="ignore"):
-            qdd = self.accel.update(sample.qd, dt)
+        with np.errstate(all="ignore"):  # one context for the filter and the outputs
+            return self._advance(sample, dt, first, released)
+
+    def _advance(self, sample: SyncedSample, dt: float, first: bool,
+                 released: EstimatorOutput | None) -> EstimatorOutput | None:
+        """:meth:`process` after the stamp checks: filter, hold (``latency_samples``), outputs."""
+        qdd = self.accel.update(sample.qd, dt)
         if not _finite(qdd):
-            self._fail("joint acceleration", stamp)
+            self._fail("joint acceleration", sample.stamp_ns)
             return released
         current = self.to_current(sample.effort, sample.effort_source)
         now = (sample, current, qdd, dt)
         if not self.config.latency_samples:
-            return self._finish(now, None)
+            return self._outputs(now, None)
         held, self._held = self._held, now
         if held is None or first:
             return released
         step = (sample.qd - held[0].qd) / dt  # forward difference of the held sample
-        return self._finish(held, step)
+        return self._outputs(held, step)
 
     def flush(self) -> EstimatorOutput | None:
         """Release the held sample (``latency_samples: 1``): end of a stream, a gap, a reset."""

@@ -10,9 +10,19 @@ first-order response 1 - exp(-K dt) instead of K dt, so a gap never makes the re
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+
+def _all(mask: np.ndarray) -> bool:
+    """``np.all`` of a small boolean array without its per-call overhead (the per-sample path)."""
+    return np.count_nonzero(mask) == mask.size
+
+
+def _all_finite(a: np.ndarray) -> bool:
+    return _all(np.isfinite(a))
 
 
 class MomentumObserver:
@@ -38,7 +48,7 @@ class MomentumObserver:
     def update(self, p: np.ndarray, beta: np.ndarray, dt: float) -> np.ndarray:
         """Residual r (dof,) [N m] for momentum p = H qd and beta = tau_m - tau_F + C^T qd - g.
         A non-finite p, beta or dt restarts the observer and gives NaN for this sample only."""
-        if not (np.all(np.isfinite(p)) and np.all(np.isfinite(beta)) and np.isfinite(dt)):
+        if not (_all_finite(p) and _all_finite(beta) and math.isfinite(dt)):
             self.reset()
             return np.full_like(self.gain, np.nan)
         if self._p0 is None:
@@ -46,7 +56,7 @@ class MomentumObserver:
             self._r = np.zeros_like(self.gain)
             return self._r.copy()
         kdt = self.gain * dt
-        if np.all(kdt <= 0.5):
+        if _all(kdt <= 0.5):
             self._integral += (beta + self._r) * dt
             self._r = self.gain * (p - self._p0 - self._integral)
             return self._r.copy()
@@ -126,14 +136,14 @@ class CollisionDetector:
     def update(self, residual: np.ndarray, qd: np.ndarray, stamp_ns: int,
                qdd: np.ndarray | None = None) -> bool:
         """New flag for one sample; a non-finite residual releases it (the event ends)."""
-        if not np.all(np.isfinite(residual)):
+        if not _all_finite(residual):
             self.reset()
             return False
         thr = self.threshold(qd, qdd)
         ratio = np.abs(residual) / thr
         self._last_ns = stamp_ns
         if not self.active:
-            if np.any(ratio > 1.0):
+            if np.count_nonzero(ratio > 1.0):
                 self.active, self._below_since = True, None
                 j = int(np.argmax(ratio))
                 self._event = CollisionEvent(stamp_ns, stamp_ns, j, float(residual[j]),
@@ -143,13 +153,13 @@ class CollisionDetector:
         event = self._event
         if event is not None:
             event.end_ns = stamp_ns
-            j = int(np.argmax(np.abs(residual)))
+            j = int(np.abs(residual).argmax())
             if abs(residual[j]) > abs(event.peak_residual):
                 event.peak_joint, event.peak_residual = j, float(residual[j])
             for k in np.flatnonzero(ratio > 1.0).tolist():
                 if k not in event.joints:
                     event.joints.append(k)
-        if np.all(ratio < self.release_ratio):
+        if _all(ratio < self.release_ratio):
             if self._below_since is None:
                 self._below_since = stamp_ns
             if stamp_ns - self._below_since >= self.release_ns:

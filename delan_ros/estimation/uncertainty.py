@@ -307,7 +307,7 @@ def force_statistic(z: np.ndarray, jv_t: np.ndarray, sigma: np.ndarray) -> np.nd
     A = jv_t / sigma[..., :, None]
     At = np.swapaxes(A, -1, -2)
     G = At @ A
-    G += (1e-9 * np.trace(G, axis1=-2, axis2=-1) + 1e-300)[..., None, None] * _EYE3
+    G += (1e-9 * G.trace(axis1=-2, axis2=-1) + 1e-300)[..., None, None] * _EYE3
     w = At @ z[..., :, None]
     return (np.swapaxes(w, -1, -2) @ np.linalg.solve(G, w))[..., 0, 0]
 
