@@ -15,7 +15,9 @@ both read the same state of :class:`EstimatorCore`. Its configuration (:class:`E
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field, replace
+from itertools import chain
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -215,12 +217,9 @@ def _check_ranges(**values: Any) -> None:
 
 
 def _finite(*arrays: np.ndarray) -> bool:
-    """Every value finite (one ufunc and one count per array: cheap at batch 1)."""
-    for a in arrays:
-        ok = np.isfinite(a)
-        if np.count_nonzero(ok) != ok.size:
-            return False
-    return True
+    """Every value finite (the few values of one sample as Python floats: cheaper than numpy's
+    per-call overhead)."""
+    return all(map(math.isfinite, chain.from_iterable(a.ravel().tolist() for a in arrays)))
 
 
 class EstimatorCore:

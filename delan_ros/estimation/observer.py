@@ -17,12 +17,12 @@ import numpy as np
 
 
 def _all(mask: np.ndarray) -> bool:
-    """``np.all`` of a small boolean array without its per-call overhead (the per-sample path)."""
-    return np.count_nonzero(mask) == mask.size
+    """``np.all`` of the few values of one sample without numpy's per-call overhead."""
+    return False not in mask.ravel().tolist()
 
 
 def _all_finite(a: np.ndarray) -> bool:
-    return _all(np.isfinite(a))
+    return all(map(math.isfinite, a.ravel().tolist()))
 
 
 class MomentumObserver:
@@ -141,13 +141,14 @@ class CollisionDetector:
             return False
         thr = self.threshold(qd, qdd)
         ratio = np.abs(residual) / thr
+        ratios = ratio.ravel().tolist()  # the joints' few values as Python floats (cheap)
+        over = [k for k, x in enumerate(ratios) if x > 1.0]
         self._last_ns = stamp_ns
         if not self.active:
-            if np.count_nonzero(ratio > 1.0):
+            if over:
                 self.active, self._below_since = True, None
-                j = int(np.argmax(ratio))
-                self._event = CollisionEvent(stamp_ns, stamp_ns, j, float(residual[j]),
-                                             np.flatnonzero(ratio > 1.0).tolist())
+                j = int(ratio.argmax())
+                self._event = CollisionEvent(stamp_ns, stamp_ns, j, float(residual[j]), over)
                 self.events.append(self._event)
             return self.active
         event = self._event
@@ -156,10 +157,11 @@ class CollisionDetector:
             j = int(np.abs(residual).argmax())
             if abs(residual[j]) > abs(event.peak_residual):
                 event.peak_joint, event.peak_residual = j, float(residual[j])
-            for k in np.flatnonzero(ratio > 1.0).tolist():
+            for k in over:
                 if k not in event.joints:
                     event.joints.append(k)
-        if _all(ratio < self.release_ratio):
+        release = self.release_ratio
+        if all(x < release for x in ratios):
             if self._below_since is None:
                 self._below_since = stamp_ns
             if stamp_ns - self._below_since >= self.release_ns:
