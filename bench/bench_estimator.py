@@ -50,7 +50,28 @@ def bench_core(model_arg: str, n: int) -> dict:
     out = {"core": pct(core_t[10:]), "model_predict_baseline": pct(base_t[10:])}
     out["core_rate_hz"] = 1e6 / out["core"]["mean_us"]
     out["ratio_core_over_predict_p50"] = out["core"]["p50_us"] / out["model_predict_baseline"]["p50_us"]
+    out["interleaved"] = _interleaved(model_arg, samples)
     return out
+
+
+def _interleaved(model_arg: str, samples: list) -> dict:
+    """Core and baseline ``predict`` timed sample by sample in turn (a fresh core; the baseline on
+    its own model instance, so a stateful model's history stays the core's): both see the same
+    load, so their ratio holds on a busy machine where the two loops above drift apart."""
+    core = EstimatorCore(make_model(model_arg, "ur10e"), EstimatorConfig())
+    model = make_model(model_arg, "ur10e")
+    zero = np.zeros(6)
+    core_t, base_t = [], []
+    for s in samples:
+        t0 = time.perf_counter()
+        core.process(s)
+        t1 = time.perf_counter()
+        model.predict(s.q, s.qd, zero)
+        base_t.append(time.perf_counter() - t1)
+        core_t.append(t1 - t0)
+    core_p, base_p = pct(core_t[10:]), pct(base_t[10:])
+    return {"core": core_p, "model_predict_baseline": base_p,
+            "ratio_core_over_predict_p50": core_p["p50_us"] / base_p["p50_us"]}
 
 
 def bench_replay(model_arg: str, seconds: float) -> dict:

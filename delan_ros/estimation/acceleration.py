@@ -23,6 +23,7 @@ class CausalAcceleration:
         self.rate_hz, self.cutoff_hz, self.dof = float(rate_hz), float(cutoff_hz), dof
         b, a = signal.butter(2, cutoff_hz, fs=rate_hz)
         self.b, self.a = b, a
+        self._bf, self._af = b.tolist(), a.tolist()  # Python floats: cheaper per sample, same products
         self.reset()
 
     @property
@@ -47,7 +48,7 @@ class CausalAcceleration:
         else:
             d = (qd - self._qd_prev) / dt
         self._qd_prev = np.array(qd, dtype=float)
-        b, a, z = self.b, self.a, self._z
+        b, a, z = self._bf, self._af, self._z
         y = b[0] * d + z[0]
         z[0] = b[1] * d - a[1] * y + z[1]
         z[1] = b[2] * d - a[2] * y

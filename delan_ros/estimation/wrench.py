@@ -163,6 +163,9 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     any_hidden = np.count_nonzero(hidden)
     if any_hidden:
         inv = np.where(hidden, 0.0, inv)
+        n_hidden = np.count_nonzero(hidden, axis=1)
+    else:
+        n_hidden = np.zeros(s.shape[0], dtype=np.intp)
     # x = V diag(inv) U^T tau_w: Pw (N, k, 6) on the whitened torques (unit covariance)
     Pw = (Vt.transpose(0, 2, 1) * inv[:, None, :]) @ U.transpose(0, 2, 1)
     x = (Pw @ tau_w[..., None])[..., 0]
@@ -170,8 +173,7 @@ def _damped_solve(A: np.ndarray, tau: np.ndarray, sigma: np.ndarray, config: Wre
     if any_hidden:  # the left-out directions: unknown beyond max_std
         var = var + np.einsum("nki,nk->ni", Vt ** 2, np.where(hidden, config.max_std ** 2, 0.0))
     res_w = (Aw @ x[..., None])[..., 0] - tau_w
-    return (x, np.sqrt(var), np.add.reduce(res_w * res_w, axis=1),
-            np.count_nonzero(hidden, axis=1), res_w)
+    return x, np.sqrt(var), np.add.reduce(res_w * res_w, axis=1), n_hidden, res_w
 
 
 def _weight_spread(w: np.ndarray) -> np.ndarray:
