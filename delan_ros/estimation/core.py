@@ -219,7 +219,7 @@ def _check_ranges(**values: Any) -> None:
 def _finite(*arrays: np.ndarray) -> bool:
     """Every value finite (the few values of one sample as Python floats: cheaper than numpy's
     per-call overhead)."""
-    return all(map(math.isfinite, chain.from_iterable(a.ravel().tolist() for a in arrays)))
+    return all(map(math.isfinite, chain.from_iterable(np.asarray(a).ravel().tolist() for a in arrays)))
 
 
 class EstimatorCore:
@@ -557,7 +557,7 @@ class EstimatorCore:
             return None
         stamp = sample.stamp_ns
         if not _finite(sample.q, sample.qd, sample.effort,
-                       np.zeros(0) if sample.wrench is None else sample.wrench):
+                       *(() if sample.wrench is None else (sample.wrench,))):
             self.refused += 1
             self.warn(f"sample {stamp} ns has non-finite inputs: skipped")
             return None

@@ -22,7 +22,7 @@ def _all(mask: np.ndarray) -> bool:
 
 
 def _all_finite(a: np.ndarray) -> bool:
-    return all(map(math.isfinite, a.ravel().tolist()))
+    return all(map(math.isfinite, np.asarray(a).ravel().tolist()))
 
 
 class MomentumObserver:
