@@ -54,9 +54,9 @@ class InputGuard:
         self._jumps: list[tuple[int, np.ndarray]] = []
 
     def check_range(self, what: str, values: np.ndarray, bound: np.ndarray, unit: str) -> None:
-        bad = np.flatnonzero(~(np.abs(values) <= bound))
-        if bad.size:
-            j = int(bad[0])
+        ok = np.abs(values) <= bound
+        if False in ok.ravel().tolist():  # (cheaper per sample than a numpy reduction)
+            j = int(np.flatnonzero(~ok)[0])
             raise InputError(f"{what} out of the robot's range: joint {j} {values[j]:.4g} {unit} "
                              f"(|limit| {bound[j]:.4g})")
 
@@ -124,11 +124,11 @@ class InputGuard:
 
     def _follows(self, t0: int, q0: np.ndarray, t1: int, q1: np.ndarray) -> bool:
         dt = max((t1 - t0) * 1e-9, self.min_dt)
-        return bool(np.all(np.abs(q1 - q0) <= self.speed * dt + 0.02))
+        return False not in (np.abs(q1 - q0) <= self.speed * dt + 0.02).ravel().tolist()
 
     def _velocity_follows(self, t0: int, qd0: np.ndarray, t1: int, qd1: np.ndarray) -> bool:
         dt = max((t1 - t0) * 1e-9, self.min_dt)
-        return bool(np.all(np.abs(qd1 - qd0) <= ACCELERATION * dt + VELOCITY_STEP))
+        return False not in (np.abs(qd1 - qd0) <= ACCELERATION * dt + VELOCITY_STEP).ravel().tolist()
 
     def _accept(self, stamp_ns: int, q: np.ndarray, qd: np.ndarray, key: tuple[str, ...]) -> None:
         self._last = (stamp_ns, q.copy(), np.array(qd, dtype=float), key)
