@@ -17,7 +17,6 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field, replace
-from itertools import chain
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
 
@@ -219,7 +218,11 @@ def _check_ranges(**values: Any) -> None:
 def _finite(*arrays: np.ndarray) -> bool:
     """Every value finite (the few values of one sample as Python floats: cheaper than numpy's
     per-call overhead)."""
-    return all(map(math.isfinite, chain.from_iterable(np.asarray(a).ravel().tolist() for a in arrays)))
+    for a in arrays:
+        for value in np.asarray(a).ravel().tolist():
+            if not math.isfinite(value):
+                return False
+    return True
 
 
 class EstimatorCore:

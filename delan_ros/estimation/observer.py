@@ -22,7 +22,10 @@ def _all(mask: np.ndarray) -> bool:
 
 
 def _all_finite(a: np.ndarray) -> bool:
-    return all(map(math.isfinite, np.asarray(a).ravel().tolist()))
+    for value in np.asarray(a).ravel().tolist():
+        if not math.isfinite(value):
+            return False
+    return True
 
 
 class MomentumObserver:
