@@ -15,6 +15,7 @@ both read the same state of :class:`EstimatorCore`. Its configuration (:class:`E
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -215,7 +216,13 @@ def _check_ranges(**values: Any) -> None:
 
 
 def _finite(*arrays: np.ndarray) -> bool:
-    return all(bool(np.isfinite(a).all()) for a in arrays)
+    """Every value finite (the few values of one sample as Python floats: cheaper than numpy's
+    per-call overhead)."""
+    for a in arrays:
+        for value in np.asarray(a).ravel().tolist():
+            if not math.isfinite(value):
+                return False
+    return True
 
 
 class EstimatorCore:
@@ -553,7 +560,7 @@ class EstimatorCore:
             return None
         stamp = sample.stamp_ns
         if not _finite(sample.q, sample.qd, sample.effort,
-                       np.zeros(0) if sample.wrench is None else sample.wrench):
+                       *(() if sample.wrench is None else (sample.wrench,))):
             self.refused += 1
             self.warn(f"sample {stamp} ns has non-finite inputs: skipped")
             return None
@@ -573,20 +580,25 @@ class EstimatorCore:
                 if len(self._rate_steps) >= 50:
                     self._adopt_rate(np.array(self._rate_steps))
         self._last_ns = stamp
-        with np.errstate(all="ignore"):
-            qdd = self.accel.update(sample.qd, dt)
+        with np.errstate(all="ignore"):  # one context for the filter and the outputs
+            return self._advance(sample, dt, first, released)
+
+    def _advance(self, sample: SyncedSample, dt: float, first: bool,
+                 released: EstimatorOutput | None) -> EstimatorOutput | None:
+        """:meth:`process` after the stamp checks: filter, hold (``latency_samples``), outputs."""
+        qdd = self.accel.update(sample.qd, dt)
         if not _finite(qdd):
-            self._fail("joint acceleration", stamp)
+            self._fail("joint acceleration", sample.stamp_ns)
             return released
         current = self.to_current(sample.effort, sample.effort_source)
         now = (sample, current, qdd, dt)
         if not self.config.latency_samples:
-            return self._finish(now, None)
+            return self._outputs(now, None)
         held, self._held = self._held, now
         if held is None or first:
             return released
         step = (sample.qd - held[0].qd) / dt  # forward difference of the held sample
-        return self._finish(held, step)
+        return self._outputs(held, step)
 
     def flush(self) -> EstimatorOutput | None:
         """Release the held sample (``latency_samples: 1``): end of a stream, a gap, a reset."""
