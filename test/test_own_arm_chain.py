@@ -6,14 +6,14 @@ loopback) -> delan train -> delan replay on a held-out check run and the estimat
 from __future__ import annotations
 
 import time
-
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 pytest.importorskip("rtde_receive")
 
-from delan_ros.data.bags import read_bag  # noqa: E402
+from delan_ros.data.bags import iter_messages, read_bag  # noqa: E402
 from delan_ros.own_arm import ChainConfig, run_chain  # noqa: E402
 from delan_ros.metrics import r2  # noqa: E402
 
@@ -24,6 +24,7 @@ CI = ChainConfig(robot="ur10e", train_s=14.0, check_s=12.0, block_s=5.0, ramp_sp
 # a model of the unit trained on 14 s must explain at least 90 % of the held-out variance.
 MIN_HELD_OUT_R2 = 0.90
 NODE_SAMPLES = 1000  # samples of the check run that go through the estimator node
+WARM_UP = 100  # of its answers left out of the comparison with the replay (filter start)
 
 
 @pytest.fixture(scope="module")
@@ -52,9 +53,9 @@ def test_estimator_node_with_the_model_answers_real_messages(chain) -> None:
 
     from nodes.rosutil import Player, arrays, joint_state, play, spin_until, stamp_of, wrench
 
-    rec = read_bag(chain["bags"]["check"], robot="ur10e")
-    mid = len(rec) // 2  # 2 s from the middle of the check run (past the slow start)
-    rec = rec.slice(max(mid - NODE_SAMPLES // 2, 0), mid + NODE_SAMPLES // 2)
+    full = read_bag(chain["bags"]["check"], robot="ur10e")
+    mid = len(full) // 2  # 2 s from the middle of the check run (past the slow start)
+    rec = full.slice(max(mid - NODE_SAMPLES // 2, 0), mid + NODE_SAMPLES // 2)
     n = len(rec)
     names = list(rec.joint_names)
     rclpy.init()
@@ -97,6 +98,18 @@ def test_estimator_node_with_the_model_answers_real_messages(chain) -> None:
     assert len(stamps) >= 0.95 * n
     index = np.searchsorted(rec.stamps, stamps)
     assert np.array_equal(rec.stamps[index], stamps)  # the outputs carry the input stamps
-    r2_node = float(np.mean(r2(rec.current[index], predicted)))
-    print(f"held-out R2 of the estimator node (-p model:=...): {r2_node:.4f} on {len(stamps)} samples")
-    assert r2_node >= MIN_HELD_OUT_R2
+    # the node answers as `delan replay` of the same model did on the whole check run (past the
+    # node's own start: its filters begin in the middle of the run), and as well as that explains
+    # the measured currents
+    offline = {stamp: list(m.effort) for _, stamp, m in
+               iter_messages(Path(chain["model"]).parent / "replay_held_out.mcap", [T.PREDICTED_CURRENTS])}
+    settled = slice(WARM_UP, None)
+    reference = np.array([offline[int(s)] for s in stamps[settled]])
+    spread = np.std(full.current, axis=0)  # each joint's current scale over the check run
+    gap = np.sqrt(np.mean((predicted[settled] - reference) ** 2, axis=0)) / spread
+    print(f"estimator node (-p model:=...) against the replay, RMS / current std of the run: {np.round(gap, 4)}; "
+          f"R2 on these {len(stamps)} samples: {float(np.mean(r2(rec.current[index], predicted))):.4f}")
+    assert np.all(gap < 0.02), gap
+    err_node = np.sum((predicted[settled] - rec.current[index][settled]) ** 2)
+    err_replay = np.sum((reference - rec.current[index][settled]) ** 2)
+    assert err_node <= 1.05 * err_replay
