@@ -22,7 +22,6 @@ from delan_ros.estimation.uncertainty import (
     StateSettings,
     fit_spread,
     fit_tail,
-    regime,
     statistic,
 )
 
@@ -73,7 +72,7 @@ def fit_model_spread(model: Any, recordings: Sequence[Any], config: Any = None,
         dev, sig = np.array([r[2] for r in rows]), np.array([r[3] for r in rows])
         values = {k: statistic(dev, sig, k) for k in STATISTICS if k != "force"}
         values["force"] = np.array([r[4] for r in rows])
-        per_run.append((t, values, regime(np.array([r[1] for r in rows]))))
+        per_run.append((t, values, np.array([r[5] for r in rows])))
     tail = {}
     for k in STATISTICS:  # each regime its own tail (the others' samples count as 0)
         for i, name in enumerate(REGIMES):

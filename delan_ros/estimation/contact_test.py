@@ -60,6 +60,7 @@ class ContactTest:
         self.jacobian: Callable[[np.ndarray], np.ndarray] | None = None
         self._zs = np.zeros(dof)  # low-passed z of the force statistic
         self._slow = np.zeros(dof)  # its slow part (the high-pass removes it)
+        self._slow_frozen_s = 0.0  # how long that slow part has been frozen
         self.last_statistic = math.nan
 
     @property
@@ -77,13 +78,15 @@ class ContactTest:
         self._released_ns = None
         self._zs[:] = 0.0
         self._slow[:] = 0.0
+        self._slow_frozen_s = 0.0
         self._peak_norm, self._peak_dir = 0.0, np.zeros(self.dof)
 
     def _force(self, dev: np.ndarray, sigma: np.ndarray, dt: np.ndarray,
                jv_t: np.ndarray | None, rest: np.ndarray) -> np.ndarray:
         """The force statistic per row (N,) (uncertainty.force_statistic) of z low-passed over
         ``smooth_s`` and, where the arm is not at settled rest (``rest`` False), high-passed over
-        ``highpass_s``; NaN without a Jacobian."""
+        ``highpass_s`` (its slow part frozen while some |z_j| of the result exceeds ``freeze_z``,
+        at most ``hold_s``, with ``highpass_freeze``); NaN without a Jacobian."""
         if jv_t is None:
             return np.full(dev.shape[0], np.nan)
         st = self.state.settings
@@ -91,6 +94,7 @@ class ContactTest:
         step = np.maximum(dt, 0.0)
         alpha = (1.0 - np.exp(-step / st.smooth_s)).tolist() if st.smooth_s > 0 else None
         beta = (1.0 - np.exp(-step / st.highpass_s)).tolist() if st.highpass_s > 0 else None
+        freeze = st.freeze_z if st.highpass_freeze else math.inf
         if alpha is not None or beta is not None:
             zs, slow = self._zs, self._slow
             for k, still in enumerate(rest.tolist()):
@@ -103,8 +107,16 @@ class ContactTest:
                 elif still:
                     slow[:] = 0.0
                     z[k] = zs
+                    self._slow_frozen_s = 0.0
                 else:
-                    slow += beta[k] * (zs - slow)
+                    fast = zs - slow
+                    if float(np.abs(fast).max()) <= freeze:
+                        self._slow_frozen_s = 0.0
+                        slow += beta[k] * fast
+                    elif self._slow_frozen_s < st.hold_s:  # a push: not absorbed
+                        self._slow_frozen_s += step[k]
+                    else:
+                        slow += beta[k] * fast
                     z[k] = zs - slow
         return force_statistic(z, jv_t, sigma)
 
@@ -157,7 +169,8 @@ class ContactTest:
         if self.records is not None:
             stamp_list = np.asarray(stamps).tolist()
             self.records += [(stamp_list[k], None if f is None else f[k], dev[k].copy(),
-                              sigma[k].copy(), float(force[k])) for k in range(n)]
+                              sigma[k].copy(), float(force[k]), int(regimes[k]))
+                             for k in range(n)]
         if detect and self.spread is not None and n:
             self._detect(dev, sigma, force, regimes, np.asarray(stamps), flags)
         return flags, dev, sigma

@@ -28,6 +28,10 @@ that state: z_j = (r_j - b_j) / sigma_j(x), with
   the training data's statistic (peaks over threshold, exponential tail on 1-s block maxima:
   :meth:`SpreadModel.z_threshold`); per-joint thresholds z* sigma_j(x) follow sample by sample.
 
+``held`` 1 - exp(-t / held_s) while the arm moves and joint j has been still for t (its controller
+holds it against stiction: the current ramps and slips, 2 x the spread of a moving joint on the
+training runs' few such samples).
+
 Three statistics: ``joint`` (max_j |z_j|), ``chi2`` (sum_j z_j^2, a joint-space test) and
 ``force`` (default): z low-passed over ``smooth_s`` (and, while the arm is not at settled rest,
 high-passed over ``highpass_s``: the slow part of the moving model error) and projected onto the
@@ -47,7 +51,7 @@ from typing import Any
 import numpy as np
 
 FEATURES = ("settled", "active", "speed", "acceleration", "coupling", "reversal", "transition",
-            "after_stop", "glitch")
+            "after_stop", "glitch", "held")
 STATISTICS = ("joint", "chi2", "force")
 SECONDS_PER_HOUR = 3600.0
 
@@ -70,6 +74,15 @@ class StateSettings:
     # high-pass on that low-passed z while the arm is not at settled rest: the slow part of the
     # moving model error (correlated over seconds) goes, a push of 0.3-0.8 s stays; 0: off [s]
     highpass_s: float = 3.0
+    # ... whose slow part is frozen while some |z_j| of it exceeds freeze_z (at most hold_s): a
+    # strong push is not absorbed (its end would read as a deviation of the opposite sign)
+    highpass_freeze: bool = True
+    # a joint held still (|qd_j| < rest_speed) while the arm moves: feature 1 - exp(-t / held_s)
+    # (the controller holds it against stiction, its current ramps and slips); 0: off [s]
+    held_s: float = 0.3
+    # the arm still but not yet settled, and the last moving sample before a stop (known with
+    # latency_samples 1), belong to the transient regime (a start or stop, not motion)
+    transient_unsettled: bool = True
 
 
 @dataclass
@@ -110,18 +123,27 @@ class SpreadModel:
 
     @classmethod
     def from_dict(cls, raw: dict[str, Any]) -> SpreadModel:
-        if list(raw.get("features", [])) != list(FEATURES):
+        names = list(raw.get("features", []))
+        if names not in (list(FEATURES), list(_FEATURES_BEFORE_HELD)):
             raise ValueError(f"residual spread has features {raw.get('features')}, this code "
                              f"expects {list(FEATURES)}: re-run `delan calibrate`")
         coef = np.asarray(raw["coef"], dtype=float)
-        if coef.shape != (6, len(FEATURES)) or not np.all(np.isfinite(coef)) or np.any(coef < 0):
+        if coef.shape != (6, len(names)) or not np.all(np.isfinite(coef)) or np.any(coef < 0):
             raise ValueError("residual spread: coef must be (6, K) finite and >= 0")
+        if len(names) < len(FEATURES):  # calibrated before "held": its coefficient is 0
+            coef = np.concatenate([coef, np.zeros((6, len(FEATURES) - len(names)))], axis=1)
         floor = raw.get("floor")
         settings = dict(raw.get("settings", {}))
-        settings.setdefault("highpass_s", 0.0)  # calibrated before it existed: its tails are without
+        # calibrated before these existed: its tails are without them
+        for key, off in (("highpass_s", 0.0), ("highpass_freeze", False), ("held_s", 0.0),
+                         ("transient_unsettled", False)):
+            settings.setdefault(key, off)
         return cls(coef, StateSettings(**settings),
                    {k: {a: float(b) for a, b in v.items()} for k, v in raw.get("tail", {}).items()},
                    None if floor is None else np.asarray(floor, dtype=float), raw.get("source", ""))
+
+
+_FEATURES_BEFORE_HELD = FEATURES[:-1]
 
 
 class ContactState:
@@ -150,6 +172,8 @@ class ContactState:
         self._since_stop = math.inf  # a stream start is no program stop
         self._moving: bool | None = None
         self._prev_qd: np.ndarray | None = None
+        self._clock = 0.0  # stream time [s] and, per joint, that of its last moving sample
+        self._last_moved = np.zeros(6)
         self.baseline = np.zeros(6)
         self._fast = np.zeros(6)
         self._settled = False
@@ -160,9 +184,11 @@ class ContactState:
         self._over = False  # the push is over: the baseline follows what it left
         self.regime = 2
 
-    def _signals(self, qd: np.ndarray, dt: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _signals(self, qd: np.ndarray, dt: np.ndarray, a_next: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, ...]:
         """Per row of a batch: moving, settled (bool), the start / stop feature, the after-stop
-        feature and the regime; a scalar recursion over the rows (the rest is vectorised)."""
+        feature and the regime; a scalar recursion over the rows (the rest is vectorised).
+        ``a_next`` (forward velocity steps / dt): a sample whose next one is still is a stop."""
         st = self.settings
         moving = (np.abs(qd).max(axis=1) >= st.rest_speed).tolist()
         n = len(moving)
@@ -183,7 +209,13 @@ class ContactState:
         mv = np.array(moving, dtype=bool)
         transition = np.exp(-since_change / st.transition_s)
         after = np.where(mv, 0.0, np.exp(-since_stop / st.after_stop_s))
-        regimes = np.where(transition > _TRANSIENT, 2, np.where(settled, 0, 1))
+        transient = transition > _TRANSIENT
+        if st.transient_unsettled:  # still, not settled; or the last moving sample of a stop
+            transient |= ~mv & ~settled
+            if a_next is not None:
+                nxt = qd + a_next * np.asarray(dt, dtype=float)[:, None]
+                transient |= mv & (np.abs(nxt).max(axis=1) < st.rest_speed)
+        regimes = np.where(transient, 2, np.where(settled, 0, 1))
         if n:
             self.regime = int(regimes[-1])
         return mv, settled, transition, after, regimes
@@ -220,7 +252,8 @@ class ContactState:
         inertial = np.abs((H @ (a_raw - qdd)[:, :, None])[:, :, 0])
         if a_next is not None:
             inertial += np.abs((H @ (a_next - qdd)[:, :, None])[:, :, 0])
-        moving, settled, transition, after, regimes = self._signals(qd, dt)
+        moving, settled, transition, after, regimes = self._signals(qd, dt, a_next)
+        held = self._held(qd, dt, moving)
         aqd, aqdd = np.abs(qd), np.abs(qdd)
         coupling = np.add.reduce(aqdd, axis=1) / aqdd.shape[1]  # mean |qdd| (cheaper than .mean)
         reversal = np.where(moving[:, None], np.exp(-(qd / st.reversal_speed) ** 2), 0.0)
@@ -230,18 +263,35 @@ class ContactState:
             f[:, :, 0], f[:, :, 1] = settled[:, None], ~settled[:, None]
             f[:, :, 2], f[:, :, 3], f[:, :, 4] = aqd, aqdd, coupling[:, None]
             f[:, :, 5], f[:, :, 6] = reversal, transition[:, None]
-            f[:, :, 7], f[:, :, 8] = after[:, None], inertial
+            f[:, :, 7], f[:, :, 8], f[:, :, 9] = after[:, None], inertial, held
         if self.spread is None:
             sigma = np.ones((n, 6))
         else:
             c = self._c
             sigma = np.where(settled[:, None], c[0], c[1]) + c[2] * aqd + c[3] * aqdd \
                 + c[4] * coupling[:, None] + c[5] * reversal + c[6] * transition[:, None] \
-                + c[7] * after[:, None] + c[8] * inertial
+                + c[7] * after[:, None] + c[8] * inertial + c[9] * held
             np.maximum(sigma, self._floor, out=sigma)
         dev = r.copy()
         self._baseline_rows(r, sigma, dt, settled, dev)
         return dev, sigma, f, regimes
+
+    def _held(self, qd: np.ndarray, dt: np.ndarray, moving: np.ndarray) -> np.ndarray:
+        """The ``held`` feature (N, 6): 1 - exp(-t_j / held_s) while the arm moves, t_j the time
+        joint j has been still (|qd_j| < rest_speed); 0 at rest or with ``held_s`` 0."""
+        st = self.settings
+        clock = self._clock + np.cumsum(np.maximum(dt, 0.0))
+        if clock.size:
+            self._clock = float(clock[-1])
+        joint_moves = np.abs(qd) >= st.rest_speed
+        last = np.maximum.accumulate(np.where(joint_moves, clock[:, None], -np.inf), axis=0)
+        np.maximum(last, self._last_moved, out=last)
+        if clock.size:
+            self._last_moved = last[-1].copy()
+        if st.held_s <= 0:
+            return np.zeros_like(qd)
+        held = np.where(joint_moves, 0.0, 1.0 - np.exp(-(clock[:, None] - last) / st.held_s))
+        return np.where(moving[:, None], held, 0.0)
 
     def _baseline_rows(self, r: np.ndarray, sigma: np.ndarray, dt: np.ndarray,
                        settled: np.ndarray, dev: np.ndarray) -> None:
@@ -333,15 +383,10 @@ def fit_spread(features: np.ndarray, dev: np.ndarray, settings: StateSettings | 
     return model
 
 
+# Regimes, each with its own tail (ContactState: the regime of every sample): 0 settled rest, 2
+# within ``transition_s`` of a start or stop of the arm (with ``transient_unsettled`` also the arm
+# still but not settled, and the last moving sample before a stop), 1 the other (moving) samples.
 REGIMES = ("rest", "moving", "transient")
-
-
-def regime(features: np.ndarray) -> np.ndarray:
-    """Regime index per sample (N,) from features (N, 6, K): 0 settled rest, 2 within
-    ``transition_s`` of a start or stop of the arm, 1 the other (moving) samples; each has its own
-    tail."""
-    out = np.where(features[..., 0, 0] > 0.5, 0, 1)
-    return np.where(features[..., 0, 6] > math.exp(-1.0), 2, out)
 
 
 def fit_tail(stats: Iterable[tuple[np.ndarray, np.ndarray]], block_s: float = 1.0,
