@@ -12,7 +12,7 @@ import pytest
 from delan_ros.data.importers import import_csv
 from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.contacts import add_push, push_profile, push_schedule
-from delan_ros.estimation.uncertainty import SpreadModel
+from delan_ros.estimation.uncertainty import FEATURES, SpreadModel
 from delan_ros.data.bagreader import read_bag
 from delan_ros.estimation.core import (
     EstimatorConfig,
@@ -211,3 +211,128 @@ def test_a_spread_calibrated_before_the_high_pass_keeps_it_off(bundled) -> None:
     raw = spread_of(bundled).to_dict()
     del raw["settings"]["highpass_s"]
     assert SpreadModel.from_dict(raw).settings.highpass_s == 0.0
+
+
+def test_10n_pushes_on_a_moving_real_arm_are_detected(bundled, ur10e_real) -> None:
+    """The two held-out test_same runs (moving throughout) with seeded 10 N pushes (seeds 0, 1):
+    at least 30 % of the observable pushes are flagged within the push (+ 0.3 s), no event
+    starts outside a push. The moving threshold comes from training runs whose program starts
+    (still, not yet settled) and stops no longer count as motion, with a joint held still while
+    the arm moves given its own spread (a whitened force norm of 5.7 instead of 7.0: 13 of 28
+    found; ba1d7c3 5, 7d2adcd 4)."""
+    found, observable = 0, 0
+    for seed in (0, 1):
+        for run in ("ur-20_02_19_14harm50sec", "ur-20_02_19_15harm50sec"):
+            rec, _ = import_csv(ur10e_real / "identification_data" / f"{run}.csv", "ur10e")
+            t = (rec.stamps - rec.stamps[0]) * 1e-9
+            pushes = push_schedule(t, np.random.default_rng(seed), 10.0)
+            current, _, tau = add_push(bundled.robot_model, rec.q, rec.current,
+                                       push_profile(t, pushes)[0])
+            bundled.reset_state()
+            out = _core(bundled).process_batch(rec.stamps, rec.q, rec.qd, current)
+            for p in pushes:
+                inside = (t >= p["start"]) & (t <= p["start"] + p["duration"])
+                if np.abs(tau[inside]).max() >= 5.0 and np.abs(rec.qd[inside]).max() >= 0.01:
+                    observable += 1
+                    window = (t >= p["start"]) & (t <= p["start"] + p["duration"] + 0.3)
+                    found += bool(out.collision[window].any())
+            for e in out.events:
+                start = (e.start_ns - rec.stamps[0]) * 1e-9
+                assert any(p["start"] <= start <= p["start"] + p["duration"] + 0.3
+                           for p in pushes), start
+    assert observable >= 25
+    assert found >= 0.3 * observable, (found, observable)
+
+
+def test_a_joint_held_still_while_the_arm_moves_gets_its_own_spread(bundled, ur10e_real) -> None:
+    """The held-out joint-wise run of the shoulder (the other joints held still by their
+    controllers, whose currents ramp and slip against stiction): the base joint's sigma there
+    includes the ``held`` feature (1 - exp(-t / held_s) once still, 0 for a moving joint or at
+    rest), and the base joint's contact-free whitened deviation stays within 2 (rms) where it
+    was 2.3 without it."""
+    rec, _ = import_csv(ur10e_real / "jointwise_motion" / "ur-20_01_22-joint_2.csv", "ur10e")
+    spread = spread_of(bundled)
+    assert spread.settings.held_s > 0 and spread.coef[0, FEATURES.index("held")] > 0
+    test = ContactTest(spread, 0.1, "force", record=True)
+    bundled.reset_state()
+    core = _core(bundled)
+    test.use_jacobian(core.wrench.jacobian)
+    core.contact, core.detector = test, test.detector
+    core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+    f = np.array([r[1] for r in test.records])[:, :, FEATURES.index("held")]
+    z = np.array([r[2] / r[3] for r in test.records])
+    moving_arm = np.abs(rec.qd).max(axis=1) >= 0.01
+    base_held = moving_arm & (np.abs(rec.qd[:, 0]) < 0.01)
+    assert base_held.mean() > 0.5
+    assert np.all(f[~moving_arm] == 0.0) and np.all(f[np.abs(rec.qd) >= 0.01] == 0.0)
+    assert np.median(f[base_held, 0]) > 0.9
+    assert np.sqrt(np.mean(z[base_held, 0] ** 2)) < 2.0
+
+
+def test_the_high_pass_does_not_absorb_a_strong_push(bundled) -> None:
+    """Moving, a 40 N push of 0.7 s: the slow part of the high-pass is frozen while the push
+    stands out (some |z_j| > freeze_z), so after the push the statistic is back at the noise
+    level; absorbed, its end would read as a deviation of the opposite sign for a second (a
+    second event after a strong push once the moving threshold is lower)."""
+    spread = spread_of(bundled)
+    assert spread.settings.highpass_freeze
+    n, dt = 800, 0.01
+    t = np.arange(n) * dt
+    q = np.tile([0.3, -1.2, 1.4, -1.6, -1.5, 0.2], (n, 1))
+    jv_t = np.swapaxes(bundled.robot_model.jacobian_batch(q)[:, :3, :], -1, -2)
+    sigma = np.tile([2.0, 2.5, 1.0, 0.3, 0.4, 0.3], (n, 1))  # moving (the bundled model's scale)
+    shape = np.where((t >= 3.0) & (t <= 3.7), 0.5 * (1 - np.cos(2 * np.pi * (t - 3.0) / 0.7)), 0.0)
+    push = shape[:, None] * (jv_t @ np.array([0.0, 30.0, -30.0]))
+
+    def statistic(freeze: bool) -> np.ndarray:
+        test = ContactTest(spread, 0.1, "force")
+        test.state.settings = replace(spread.settings, highpass_freeze=freeze)
+        return test._force(push.copy(), sigma, np.full(n, dt), jv_t, np.zeros(n, dtype=bool))
+
+    after = (t >= 3.8) & (t <= 5.0)
+    frozen, absorbed = statistic(True), statistic(False)
+    level = spread.z_threshold(0.1, "force", "moving")
+    assert frozen.max() > 10 * level
+    # absorbed: a quarter of the threshold left for a second, on top of the model error
+    assert frozen[after].max() < 0.01 * level and absorbed[after].max() > 0.2 * level
+
+
+def test_program_starts_and_stops_are_transient_not_motion(bundled) -> None:
+    """The arm still but not yet settled (a stream start: no rest baseline yet) and the last
+    moving sample before a stop (known one sample early with latency_samples 1) belong to the
+    transient regime, not to motion (their deviations set the training runs' moving tail
+    before: a threshold of 48 instead of 33); a spread calibrated before keeps the old regimes."""
+    spread = spread_of(bundled)
+    n, dt = 240, 0.01
+    qd = np.zeros((n, 6))
+    qd[60:130, 1] = 0.2  # still 0.6 s, moving 0.7 s, still again
+    a_next = np.vstack([np.diff(qd, axis=0) / dt, np.zeros((1, 6))])
+    H = np.tile(np.eye(6), (n, 1, 1))
+
+    def regimes(settings) -> np.ndarray:
+        from delan_ros.estimation.uncertainty import ContactState
+
+        state = ContactState(spread, settings)
+        return state.update_batch(np.zeros((n, 6)), qd, np.zeros((n, 6)), H, np.full(n, dt),
+                                  a_next)[3]
+
+    now, before = regimes(spread.settings), regimes(replace(spread.settings,
+                                                            transient_unsettled=False))
+    assert np.all(now[:49] == 2) and now[49] == 0  # settled after 0.5 s
+    assert before[45] == 1 and now[45] == 2  # 0.45 s after the start: still, not settled
+    assert now[110] == 1 == before[110]  # moving
+    assert before[129] == 1 and now[129] == 2  # the last moving sample of the stop
+    assert before[175] == 1 and now[175] == 2  # 0.45 s after the stop
+    assert now[-1] == 0
+
+
+def test_a_spread_calibrated_before_the_held_feature_keeps_its_behaviour(bundled) -> None:
+    raw = spread_of(bundled).to_dict()
+    raw["features"] = raw["features"][:-1]
+    raw["coef"] = [row[:-1] for row in raw["coef"]]
+    for key in ("held_s", "highpass_freeze", "transient_unsettled"):
+        del raw["settings"][key]
+    old = SpreadModel.from_dict(raw)
+    assert old.coef.shape == (6, len(FEATURES)) and np.all(old.coef[:, -1] == 0.0)
+    assert old.settings.held_s == 0.0 and not old.settings.highpass_freeze
+    assert not old.settings.transient_unsettled
