@@ -110,7 +110,8 @@ class ContactTest:
                     self._slow_frozen_s = 0.0
                 else:
                     fast = zs - slow
-                    if float(np.abs(fast).max()) <= freeze:
+                    # max |fast_j| <= freeze (the norm first: the common case, cheaper)
+                    if fast @ fast <= freeze * freeze or float(np.abs(fast).max()) <= freeze:
                         self._slow_frozen_s = 0.0
                         slow += beta[k] * fast
                     elif self._slow_frozen_s < st.hold_s:  # a push: not absorbed

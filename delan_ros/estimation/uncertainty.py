@@ -146,6 +146,11 @@ class SpreadModel:
 _FEATURES_BEFORE_HELD = FEATURES[:-1]
 
 
+def _stops(qd: np.ndarray, a_next: np.ndarray, dt: float, rest_speed: float) -> bool:
+    """One sample: the next one (qd + a_next dt) is still."""
+    return max(abs(v + a * dt) for v, a in zip(qd.tolist(), a_next.tolist())) < rest_speed
+
+
 class ContactState:
     """Causal state for the contact test: features, rest baseline; one call per sample.
 
@@ -193,6 +198,13 @@ class ContactState:
         moving = (np.abs(qd).max(axis=1) >= st.rest_speed).tolist()
         n = len(moving)
         settled, since_change, since_stop = np.empty(n, dtype=bool), np.empty(n), np.empty(n)
+        regimes = [1] * n
+        unsettled = st.transient_unsettled
+        looks_ahead = unsettled and a_next is not None
+        stops = None  # per row: the next sample is still (batch: vectorised; one row: below)
+        if looks_ahead and n > 1:
+            ahead = qd + a_next * np.asarray(dt, dtype=float)[:, None]
+            stops = (np.abs(ahead).max(axis=1) < st.rest_speed).tolist()
         for k, (mv, step) in enumerate(zip(moving, np.asarray(dt, dtype=float).tolist())):
             if self._moving is None or mv != self._moving:
                 self._since_change = 0.0
@@ -204,21 +216,25 @@ class ContactState:
                 self._since_stop += step
             self._moving = mv
             self._still_s = 0.0 if mv else self._still_s + step
-            settled[k] = self._still_s >= st.settle_s
+            settled[k] = rest = self._still_s >= st.settle_s
             since_change[k], since_stop[k] = self._since_change, self._since_stop
+            # transient: within transition_s of a start or stop (the transition feature above
+            # exp(-1)); with transient_unsettled also still but not settled, or the last moving
+            # sample of a stop
+            if self._since_change < st.transition_s:
+                regimes[k] = 2
+            elif rest:
+                regimes[k] = 0
+            elif unsettled and (not mv or (looks_ahead and (
+                    stops[k] if stops is not None else _stops(qd[k], a_next[k], step,
+                                                              st.rest_speed)))):
+                regimes[k] = 2
         mv = np.array(moving, dtype=bool)
         transition = np.exp(-since_change / st.transition_s)
         after = np.where(mv, 0.0, np.exp(-since_stop / st.after_stop_s))
-        transient = transition > _TRANSIENT
-        if st.transient_unsettled:  # still, not settled; or the last moving sample of a stop
-            transient |= ~mv & ~settled
-            if a_next is not None:
-                nxt = qd + a_next * np.asarray(dt, dtype=float)[:, None]
-                transient |= mv & (np.abs(nxt).max(axis=1) < st.rest_speed)
-        regimes = np.where(transient, 2, np.where(settled, 0, 1))
         if n:
-            self.regime = int(regimes[-1])
-        return mv, settled, transition, after, regimes
+            self.regime = regimes[-1]
+        return mv, settled, transition, after, np.array(regimes)
 
     def update(self, r: np.ndarray, qd: np.ndarray, qdd: np.ndarray, H: np.ndarray, dt: float,
                a_next: np.ndarray | None = None
@@ -253,8 +269,8 @@ class ContactState:
         if a_next is not None:
             inertial += np.abs((H @ (a_next - qdd)[:, :, None])[:, :, 0])
         moving, settled, transition, after, regimes = self._signals(qd, dt, a_next)
-        held = self._held(qd, dt, moving)
         aqd, aqdd = np.abs(qd), np.abs(qdd)
+        held = self._held(aqd, dt, moving)
         coupling = np.add.reduce(aqdd, axis=1) / aqdd.shape[1]  # mean |qdd| (cheaper than .mean)
         reversal = np.where(moving[:, None], np.exp(-(qd / st.reversal_speed) ** 2), 0.0)
         f = None
@@ -263,34 +279,45 @@ class ContactState:
             f[:, :, 0], f[:, :, 1] = settled[:, None], ~settled[:, None]
             f[:, :, 2], f[:, :, 3], f[:, :, 4] = aqd, aqdd, coupling[:, None]
             f[:, :, 5], f[:, :, 6] = reversal, transition[:, None]
-            f[:, :, 7], f[:, :, 8], f[:, :, 9] = after[:, None], inertial, held
+            f[:, :, 7], f[:, :, 8] = after[:, None], inertial
+            f[:, :, 9] = 0.0 if held is None else held
         if self.spread is None:
             sigma = np.ones((n, 6))
         else:
             c = self._c
             sigma = np.where(settled[:, None], c[0], c[1]) + c[2] * aqd + c[3] * aqdd \
                 + c[4] * coupling[:, None] + c[5] * reversal + c[6] * transition[:, None] \
-                + c[7] * after[:, None] + c[8] * inertial + c[9] * held
+                + c[7] * after[:, None] + c[8] * inertial
+            if held is not None:
+                sigma += c[9] * held
             np.maximum(sigma, self._floor, out=sigma)
         dev = r.copy()
         self._baseline_rows(r, sigma, dt, settled, dev)
         return dev, sigma, f, regimes
 
-    def _held(self, qd: np.ndarray, dt: np.ndarray, moving: np.ndarray) -> np.ndarray:
-        """The ``held`` feature (N, 6): 1 - exp(-t_j / held_s) while the arm moves, t_j the time
-        joint j has been still (|qd_j| < rest_speed); 0 at rest or with ``held_s`` 0."""
+    def _held(self, aqd: np.ndarray, dt: np.ndarray, moving: np.ndarray) -> np.ndarray | None:
+        """The ``held`` feature (N, 6) from |qd| (N, 6): 1 - exp(-t_j / held_s) while the arm
+        moves, t_j the time joint j has been still (|qd_j| < rest_speed); 0 at rest; None where
+        it is 0 throughout (``held_s`` 0, or one sample with the arm still or every joint moving)."""
         st = self.settings
+        if st.held_s <= 0:
+            return None
+        if aqd.shape[0] == 1:  # the per-sample path
+            self._clock += max(float(dt[0]), 0.0)
+            if not moving[0]:  # no joint moves: nothing to track
+                return None
+            joint_moves = aqd[0] >= st.rest_speed
+            self._last_moved[joint_moves] = self._clock
+            if joint_moves.all():
+                return None
+            return (1.0 - np.exp((self._last_moved - self._clock) / st.held_s))[None]
+        joint_moves = aqd >= st.rest_speed
         clock = self._clock + np.cumsum(np.maximum(dt, 0.0))
-        if clock.size:
-            self._clock = float(clock[-1])
-        joint_moves = np.abs(qd) >= st.rest_speed
         last = np.maximum.accumulate(np.where(joint_moves, clock[:, None], -np.inf), axis=0)
         np.maximum(last, self._last_moved, out=last)
         if clock.size:
-            self._last_moved = last[-1].copy()
-        if st.held_s <= 0:
-            return np.zeros_like(qd)
-        held = np.where(joint_moves, 0.0, 1.0 - np.exp(-(clock[:, None] - last) / st.held_s))
+            self._clock, self._last_moved = float(clock[-1]), last[-1].copy()
+        held = 1.0 - np.exp((last - clock[:, None]) / st.held_s)  # 0 where the joint moves
         return np.where(moving[:, None], held, 0.0)
 
     def _baseline_rows(self, r: np.ndarray, sigma: np.ndarray, dt: np.ndarray,
