@@ -11,12 +11,13 @@ it. The second table: per held-out run the largest contact-free statistic of eac
 its threshold (the margin a lower threshold would eat).
 
     OMP_NUM_THREADS=1 PYTHONPATH=. python bench/bench_contact_limit.py [--seeds 0,1] [--force 20]
-        [--runs joint_2,ptp] [--model FILE]
+        [--runs joint_2,ptp] [--model FILE] [--json out.json]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -58,6 +59,7 @@ def main() -> None:
     parser.add_argument("--seeds", default="0,1")
     parser.add_argument("--force", type=float, default=20.0)
     parser.add_argument("--runs", default="", help="comma-separated name parts (default: all)")
+    parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     config = EstimatorConfig.from_params(load_estimator_params(args.params))
     model = make_model(args.model, "ur10e")
@@ -99,13 +101,18 @@ def main() -> None:
     print(f"{len(r)} observable moving pushes of {args.force:g} N, {int(r[:, 1].sum())} detected")
     print("| push's own statistic / threshold | pushes | detected |")
     print("|---|---|---|")
+    bands = []
     for lo, hi in zip(BANDS[:-1], BANDS[1:]):
         m = (r[:, 0] >= lo) & (r[:, 0] < hi)
+        bands.append({"from": lo, "to": hi, "pushes": int(m.sum()), "detected": int(r[m, 1].sum())})
         print(f"| {lo:g} - {hi:g} | {int(m.sum())} | {int(r[m, 1].sum())} |")
     print("\n| run | largest contact-free statistic / threshold: " + " / ".join(REGIMES) + " |")
     print("|---|---|")
     for name, m in margins:
         print(f"| {name} | " + " / ".join(f"{x:.2f}" for x in m) + " |")
+    if args.json:
+        args.json.write_text(json.dumps({"force": args.force, "bands": bands, "margins": {
+            name: dict(zip(REGIMES, m)) for name, m in margins}}, indent=1, default=str))
 
 
 if __name__ == "__main__":

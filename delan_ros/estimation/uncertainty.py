@@ -364,7 +364,6 @@ class ContactState:
             self.baseline[:] = 0.0
 
 
-_TRANSIENT = math.exp(-1.0)  # start / stop feature above it: the transient regime
 _EYE3 = np.eye(3)
 
 

@@ -29,3 +29,21 @@ def test_contact_benchmark_on_two_static_poses(ur10e_real, tmp_path) -> None:
     assert rest["split"] == 0  # one push, one event
     assert level["moving"]["pushes"] == 0  # static poses
     assert len(res["hand_pushes"]) == 2 and (tmp_path / "c.png").stat().st_size > 0
+
+
+def test_contact_limit_benchmark_on_a_moving_run(ur10e_real, tmp_path) -> None:
+    """bench/bench_contact_limit.py on one moving test_same run, one seed: every observable moving
+    push falls in one band of its own statistic over the threshold, the detected ones among them,
+    and the run's contact-free maxima stay below their thresholds (no false event)."""
+    out = tmp_path / "limit.json"
+    env = {**os.environ, "PYTHONPATH": str(REPO), "OMP_NUM_THREADS": "1"}
+    subprocess.run([sys.executable, str(REPO / "bench" / "bench_contact_limit.py"),
+                    "--shared", str(ur10e_real.parents[1]), "--runs", "15harm", "--seeds", "0",
+                    "--json", str(out)], check=True, env=env, capture_output=True, timeout=600)
+    res = json.loads(out.read_text())
+    bands = res["bands"]
+    assert sum(b["pushes"] for b in bands) >= 8
+    assert all(0 <= b["detected"] <= b["pushes"] for b in bands)
+    assert bands[-1]["detected"] == bands[-1]["pushes"]  # 1.5 x the threshold by itself: found
+    (name, margin), = res["margins"].items()
+    assert name == "ur-20_02_19_15harm50sec" and 0 < margin["moving"] < 1.0
