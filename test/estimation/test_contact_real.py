@@ -37,6 +37,34 @@ def test_bundled_model_carries_a_calibrated_spread(bundled) -> None:
     assert _core(bundled).contact is not None
 
 
+def _moving_pushes_found(bundled, ur10e_real, seeds: tuple[int, ...], force: float) -> tuple[int, int]:
+    """(found, observable) pushes of ``force`` [N] on the two held-out test_same runs (moving
+    throughout; bench/bench_contact_real.py's schedule per seed): observable when some joint is
+    loaded >= 5 N m while the arm moves, found when flagged within the push (+ 0.3 s); asserts that
+    no event starts outside a push."""
+    found, observable = 0, 0
+    for seed in seeds:
+        for run in ("ur-20_02_19_14harm50sec", "ur-20_02_19_15harm50sec"):
+            rec, _ = import_csv(ur10e_real / "identification_data" / f"{run}.csv", "ur10e")
+            t = (rec.stamps - rec.stamps[0]) * 1e-9
+            pushes = push_schedule(t, np.random.default_rng(seed), force)
+            current, _, tau = add_push(bundled.robot_model, rec.q, rec.current,
+                                       push_profile(t, pushes)[0])
+            bundled.reset_state()
+            out = _core(bundled).process_batch(rec.stamps, rec.q, rec.qd, current)
+            for p in pushes:
+                inside = (t >= p["start"]) & (t <= p["start"] + p["duration"])
+                if np.abs(tau[inside]).max() >= 5.0 and np.abs(rec.qd[inside]).max() >= 0.01:
+                    observable += 1
+                    window = (t >= p["start"]) & (t <= p["start"] + p["duration"] + 0.3)
+                    found += bool(out.collision[window].any())
+            for e in out.events:
+                start = (e.start_ns - rec.stamps[0]) * 1e-9
+                assert any(p["start"] <= start <= p["start"] + p["duration"] + 0.3
+                           for p in pushes), start
+    return found, observable
+
+
 @pytest.mark.parametrize("pose", ["p1", "p5"])
 def test_20n_push_at_rest_on_a_real_static_pose_is_detected(bundled, ur10e_real, pose) -> None:
     """Held-out static poses (10 s at rest): a 20 N downward push (raised cosine, 0.6 s from 4 s)
@@ -58,23 +86,7 @@ def test_20n_pushes_on_a_moving_real_arm_are_detected(bundled, ur10e_real) -> No
     (bench/bench_contact_real.py's schedule, seed 0): at least half of the observable pushes are
     flagged within the push (+ 0.3 s), and no event starts outside a push (main, per-joint
     thresholds: 1 of 21)."""
-    found, observable = 0, 0
-    for run in ("ur-20_02_19_14harm50sec", "ur-20_02_19_15harm50sec"):
-        rec, _ = import_csv(ur10e_real / "identification_data" / f"{run}.csv", "ur10e")
-        t = (rec.stamps - rec.stamps[0]) * 1e-9
-        pushes = push_schedule(t, np.random.default_rng(0), 20.0)
-        current, _, tau = add_push(bundled.robot_model, rec.q, rec.current, push_profile(t, pushes)[0])
-        bundled.reset_state()
-        out = _core(bundled).process_batch(rec.stamps, rec.q, rec.qd, current)
-        for p in pushes:
-            inside = (t >= p["start"]) & (t <= p["start"] + p["duration"])
-            if np.abs(tau[inside]).max() >= 5.0 and np.abs(rec.qd[inside]).max() >= 0.01:
-                observable += 1
-                window = (t >= p["start"]) & (t <= p["start"] + p["duration"] + 0.3)
-                found += bool(out.collision[window].any())
-        for e in out.events:
-            start = (e.start_ns - rec.stamps[0]) * 1e-9
-            assert any(p["start"] <= start <= p["start"] + p["duration"] + 0.3 for p in pushes), start
+    found, observable = _moving_pushes_found(bundled, ur10e_real, (0,), 20.0)
     assert observable >= 15
     assert found >= 0.5 * observable, (found, observable)
 
@@ -220,26 +232,7 @@ def test_10n_pushes_on_a_moving_real_arm_are_detected(bundled, ur10e_real) -> No
     (still, not yet settled) and stops no longer count as motion, with a joint held still while
     the arm moves given its own spread (a whitened force norm of 5.7 instead of 7.0: 13 of 28
     found; ba1d7c3 5, 7d2adcd 4)."""
-    found, observable = 0, 0
-    for seed in (0, 1):
-        for run in ("ur-20_02_19_14harm50sec", "ur-20_02_19_15harm50sec"):
-            rec, _ = import_csv(ur10e_real / "identification_data" / f"{run}.csv", "ur10e")
-            t = (rec.stamps - rec.stamps[0]) * 1e-9
-            pushes = push_schedule(t, np.random.default_rng(seed), 10.0)
-            current, _, tau = add_push(bundled.robot_model, rec.q, rec.current,
-                                       push_profile(t, pushes)[0])
-            bundled.reset_state()
-            out = _core(bundled).process_batch(rec.stamps, rec.q, rec.qd, current)
-            for p in pushes:
-                inside = (t >= p["start"]) & (t <= p["start"] + p["duration"])
-                if np.abs(tau[inside]).max() >= 5.0 and np.abs(rec.qd[inside]).max() >= 0.01:
-                    observable += 1
-                    window = (t >= p["start"]) & (t <= p["start"] + p["duration"] + 0.3)
-                    found += bool(out.collision[window].any())
-            for e in out.events:
-                start = (e.start_ns - rec.stamps[0]) * 1e-9
-                assert any(p["start"] <= start <= p["start"] + p["duration"] + 0.3
-                           for p in pushes), start
+    found, observable = _moving_pushes_found(bundled, ur10e_real, (0, 1), 10.0)
     assert observable >= 25
     assert found >= 0.3 * observable, (found, observable)
 
