@@ -1,18 +1,19 @@
-"""The random-suite cases of a test module, diagnosed up front on every core.
+"""The random-suite cases of the diagnosis tests, diagnosed in the background on every core.
 
 Each case (seed, hidden effects, robot) is independent and deterministic, and diagnosing one takes
-seconds to tens of seconds, so a module's cases run in worker processes (spawned: no forked torch
-or BLAS state), one per core, before its first test; the tests then assert on the results. Only
-the cases of the collected tests are computed. ``DELAN_TEST_WORKERS=1`` (or one core) computes
-them in the test process itself.
+seconds to tens of seconds. So when the first diagnosis test starts, every case the collected
+tests ask for is handed to worker processes (spawned: no forked torch or BLAS state), one per
+core; they run while the other diagnosis tests do, and a test that asks for its case waits for it
+and asserts on the result (an error in a case is raised in its own test). ``DELAN_TEST_WORKERS=1``
+(or one core) computes each case in the test process when its test asks.
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import os
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterable
+from concurrent.futures import Executor, ProcessPoolExecutor
 from functools import partial
 from typing import Any
 
@@ -24,9 +25,10 @@ from delan_ros.robot import load_robot
 from . import randomsuite
 
 Key = tuple[int, int | None, str | None]  # seed, hidden effects (None: random), robot (None: random)
+Diagnosed = tuple[Any, Any, dict]  # case, diagnosis result, score row
 
 
-def diagnosed(key: Key) -> tuple[Any, Any, dict]:
+def diagnosed(key: Key) -> Diagnosed:
     """(case, diagnosis result, score row) of one random-suite case."""
     seed, size, robot = key
     case = randomsuite.make_case(seed, size, robot)
@@ -47,19 +49,23 @@ def case_key(item: pytest.Item) -> Key | None:
     return (int(params["seed"]), params.get("size"), params.get("robot"))
 
 
-def diagnose_all(keys: list[Key]) -> dict[Key, Callable[[], tuple[Any, Any, dict]]]:
-    """Every case of ``keys`` diagnosed on up to one worker per core (inline with one: each when
-    its test asks); per case, what gives its result or raises its error in the test that asks."""
-    workers = min(len(keys), os.cpu_count() or 1, int(os.environ.get("DELAN_TEST_WORKERS", "2")))
-    if workers <= 1:
-        return {key: partial(diagnosed, key) for key in keys}
-    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = {key: pool.submit(diagnosed, key) for key in keys}
-    return {key: future.result for key, future in futures.items()}
+class CasePool:
+    """The cases of ``items`` (in their order), computed in the background; :meth:`result` of one."""
 
+    def __init__(self, items: Iterable[pytest.Item]) -> None:
+        keys = list(dict.fromkeys(k for k in map(case_key, items) if k is not None))
+        workers = min(len(keys), os.cpu_count() or 1, int(os.environ.get("DELAN_TEST_WORKERS", "2")))
+        self._pool: Executor | None = None
+        if workers <= 1:
+            self._results: dict[Key, Callable[[], Diagnosed]] = {k: partial(diagnosed, k) for k in keys}
+            return
+        self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        self._results = {k: self._pool.submit(diagnosed, k).result for k in keys}
 
-def module_cases(request: pytest.FixtureRequest) -> dict[Key, Callable[[], tuple[Any, Any, dict]]]:
-    """The cases of the collected tests of ``request``'s module (a module-scoped fixture's body)."""
-    keys = [case_key(item) for item in request.session.items
-            if getattr(item, "module", None) is request.module]
-    return diagnose_all(list(dict.fromkeys(k for k in keys if k is not None)))
+    def result(self, key: Key) -> Diagnosed:
+        """The case's (case, result, score row): waits for it; raises the error it raised."""
+        return self._results[key]()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
