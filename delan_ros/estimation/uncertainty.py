@@ -225,7 +225,7 @@ class ContactState:
                 regimes[k] = 2
             elif rest:
                 regimes[k] = 0
-            elif unsettled and (not mv or (looks_ahead and (
+            elif unsettled and (not mv or (looks_ahead and a_next is not None and (
                     stops[k] if stops is not None else _stops(qd[k], a_next[k], step,
                                                               st.rest_speed)))):
                 regimes[k] = 2
