@@ -15,7 +15,6 @@ both read the same state of :class:`EstimatorCore`. Its configuration (:class:`E
 from __future__ import annotations
 
 import logging
-import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping, Sequence
@@ -30,7 +29,7 @@ from delan_ros.estimation.labels import LabelCheck
 from delan_ros.estimation.limits import RANGES, range_errors, six
 from delan_ros.estimation.contact_test import ContactTest, spread_of
 from delan_ros.estimation.model_choice import collision_enabled, model_kind, no_model_warning
-from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver
+from delan_ros.estimation.observer import CollisionDetector, CollisionEvent, MomentumObserver, all_finite
 from delan_ros.estimation.sync import SyncedSample, SyncPolicy
 from delan_ros.estimation.uncertainty import STATISTICS
 from delan_ros.estimation.wrench import WrenchConfig, WrenchEstimator, cached_jacobian, observable, tool_jacobian
@@ -213,16 +212,6 @@ def _check_ranges(**values: Any) -> None:
     bad = range_errors(values)
     if bad:
         raise ValueError("; ".join(bad))
-
-
-def _finite(*arrays: np.ndarray) -> bool:
-    """Every value finite (the few values of one sample as Python floats: cheaper than numpy's
-    per-call overhead)."""
-    for a in arrays:
-        for value in np.asarray(a).ravel().tolist():
-            if not math.isfinite(value):
-                return False
-    return True
 
 
 class EstimatorCore:
@@ -559,7 +548,7 @@ class EstimatorCore:
         if sample.effort is None:
             return None
         stamp = sample.stamp_ns
-        if not _finite(sample.q, sample.qd, sample.effort,
+        if not all_finite(sample.q, sample.qd, sample.effort,
                        *(() if sample.wrench is None else (sample.wrench,))):
             self.refused += 1
             self.warn(f"sample {stamp} ns has non-finite inputs: skipped")
@@ -587,7 +576,7 @@ class EstimatorCore:
                  released: EstimatorOutput | None) -> EstimatorOutput | None:
         """:meth:`process` after the stamp checks: filter, hold (``latency_samples``), outputs."""
         qdd = self.accel.update(sample.qd, dt)
-        if not _finite(qdd):
+        if not all_finite(qdd):
             self._fail("joint acceleration", sample.stamp_ns)
             return released
         current = self.to_current(sample.effort, sample.effort_source)
@@ -621,18 +610,18 @@ class EstimatorCore:
         pred = self.adjust.apply(pred, q[None], qd[None], qdd[None], self.drive_gain)
         tau_m = self.drive_gain * current
         tau_rb = pred.tau[0] - pred.tau_external[0]
-        if not _finite(pred.current[0], tau_rb, pred.tau_external[0]):
+        if not all_finite(pred.current[0], tau_rb, pred.tau_external[0]):
             self._fail("model prediction", stamp)
             return None
         H, Hdot, c, g, fr = (x[0] for x in self._observer_terms(pred, q[None], qd[None], qdd[None]))
         beta = tau_m - fr + Hdot @ qd - c - g
         p = H @ qd
-        if not _finite(p, beta):
+        if not all_finite(p, beta):
             self._fail("observer terms (H, C, g, friction)", stamp)
             return None
         r = self.observer.update(p, beta, dt)
         tau_ext = tau_rb - tau_m
-        if not _finite(r, tau_ext):
+        if not all_finite(r, tau_ext):
             self._fail("residual or wrench", stamp)
             return None
         detect = self.detecting
@@ -643,7 +632,7 @@ class EstimatorCore:
             flag = self.detector.update(r, qd, stamp, qdd) if detect else False
         F, std = self.wrench.update(q, dev if self.wrench.config.source == "residual" else tau_ext,
                                     sigma)
-        if not _finite(F):
+        if not all_finite(F):
             self._fail("residual or wrench", stamp)
             return None
         if self.contact is not None and self.config.wrench_gate and not flag:

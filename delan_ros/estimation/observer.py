@@ -21,10 +21,13 @@ def _all(mask: np.ndarray) -> bool:
     return False not in mask.ravel().tolist()
 
 
-def _all_finite(a: np.ndarray) -> bool:
-    for value in np.asarray(a).ravel().tolist():
-        if not math.isfinite(value):
-            return False
+def all_finite(*arrays: np.ndarray) -> bool:
+    """Every value of ``arrays`` finite (the few values of one sample as Python floats: cheaper
+    than numpy's per-call overhead)."""
+    for a in arrays:
+        for value in np.asarray(a).ravel().tolist():
+            if not math.isfinite(value):
+                return False
     return True
 
 
@@ -51,7 +54,7 @@ class MomentumObserver:
     def update(self, p: np.ndarray, beta: np.ndarray, dt: float) -> np.ndarray:
         """Residual r (dof,) [N m] for momentum p = H qd and beta = tau_m - tau_F + C^T qd - g.
         A non-finite p, beta or dt restarts the observer and gives NaN for this sample only."""
-        if not (_all_finite(p) and _all_finite(beta) and math.isfinite(dt)):
+        if not (all_finite(p, beta) and math.isfinite(dt)):
             self.reset()
             return np.full_like(self.gain, np.nan)
         if self._p0 is None:
@@ -139,7 +142,7 @@ class CollisionDetector:
     def update(self, residual: np.ndarray, qd: np.ndarray, stamp_ns: int,
                qdd: np.ndarray | None = None) -> bool:
         """New flag for one sample; a non-finite residual releases it (the event ends)."""
-        if not _all_finite(residual):
+        if not all_finite(residual):
             self.reset()
             return False
         thr = self.threshold(qd, qdd)
