@@ -22,13 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from bench_contact_real import OBSERVABLE_NM, REST_SPEED, AFTER_S, held_out_runs
+from bench_contact_real import OBSERVABLE_NM, REST_SPEED, AFTER_S, add_run_args, held_out_runs, seeded_pushes, selected
 from delan_ros.data.importers import import_csv
 from delan_ros.estimation.contact_test import ContactTest, spread_of
-from delan_ros.estimation.contacts import add_push, push_profile, push_schedule
+from delan_ros.estimation.contacts import add_push, push_profile
 from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, load_estimator_params, make_model
 from delan_ros.estimation.uncertainty import REGIMES
-from delan_ros.resources import params_path, resource_dir
 
 BANDS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, np.inf)  # push's own statistic / threshold
 
@@ -53,12 +52,8 @@ def recorded_run(model, config: EstimatorConfig, rec, current: np.ndarray):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--shared", type=Path, default=Path("../shared"))
-    parser.add_argument("--model", default=str(resource_dir("trained_models") / "ur10e_delan_motor.pt"))
-    parser.add_argument("--params", default=str(params_path("estimator")))
-    parser.add_argument("--seeds", default="0,1")
+    add_run_args(parser)
     parser.add_argument("--force", type=float, default=20.0)
-    parser.add_argument("--runs", default="", help="comma-separated name parts (default: all)")
     parser.add_argument("--json", type=Path)
     args = parser.parse_args()
     config = EstimatorConfig.from_params(load_estimator_params(args.params))
@@ -66,11 +61,10 @@ def main() -> None:
     if spread_of(model) is None:
         raise SystemExit("the model carries no calibrated residual spread (delan calibrate)")
     robot = getattr(model, "robot_model", None) or make_model("nominal").robot_model
-    runs = held_out_runs(args.shared / "data" / "ur10e_real")
-    if args.runs:
-        runs = [p for p in runs if any(part in p.stem for part in args.runs.split(","))]
+    every = held_out_runs(args.shared / "data" / "ur10e_real")
+    runs = selected(every, args.runs)
     pushes_rows, margins = [], []
-    for k, path in enumerate(held_out_runs(args.shared / "data" / "ur10e_real")):
+    for k, path in enumerate(every):  # k: the run's number in the full list (its pushes' seed)
         if path not in runs:
             continue
         rec, _ = import_csv(path, "ur10e")
@@ -82,8 +76,7 @@ def main() -> None:
         jv_t = test.jv_t(rec.q)
         dt = np.diff(t, prepend=t[0] - np.median(np.diff(t)))
         for seed in (int(s) for s in args.seeds.split(",")):
-            rng = np.random.default_rng([seed, k, int(args.force)])
-            pushes = push_schedule(t, rng, args.force)
+            pushes = seeded_pushes(t, seed, k, args.force)
             fb, _ = push_profile(t, pushes)
             current, _, tau = add_push(robot, rec.q, rec.current, fb)
             flags, dev, _, _, reg, _ = recorded_run(model, config, rec, current)

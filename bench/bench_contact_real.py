@@ -56,6 +56,25 @@ def held_out_runs(root: Path) -> list[Path]:
     return val + sorted((root / "jointwise_motion").glob("*.csv")) + standard_split("test_same", root)
 
 
+def add_run_args(parser: argparse.ArgumentParser) -> None:
+    """The options this benchmark and bench_contact_limit.py share: data, model, params, seeds, runs."""
+    parser.add_argument("--shared", type=Path, default=Path("../shared"))
+    parser.add_argument("--model", default=str(resource_dir("trained_models") / "ur10e_delan_motor.pt"))
+    parser.add_argument("--params", default=str(params_path("estimator")))
+    parser.add_argument("--seeds", default="0,1")
+    parser.add_argument("--runs", default="", help="comma-separated name parts (default: all)")
+
+
+def selected(runs: list[Path], names: str) -> list[Path]:
+    """The runs whose name contains one of the comma-separated parts of ``names`` ("": all)."""
+    return [p for p in runs if any(part in p.stem for part in names.split(","))] if names else runs
+
+
+def seeded_pushes(t: np.ndarray, seed: int, k: int, force: float) -> list[dict]:
+    """The pushes of ``force`` [N] on run number ``k`` for ``seed`` (push_schedule, seeded)."""
+    return push_schedule(t, np.random.default_rng([seed, k, int(force)]), force)
+
+
 def conditioning(robot, q: np.ndarray) -> np.ndarray:
     """Smallest singular value of J_v^T (tool0 linear rows) per sample [m]."""
     from delan_ros.estimation.wrench import tool_jacobian
@@ -130,9 +149,8 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
         rows, false, err, err_on, quiet = [], 0, [], [], []
         for seed in seeds:
             for k, (name, rec, smin) in enumerate(data):
-                rng = np.random.default_rng([seed, k, int(force)])
                 t = (rec.stamps - rec.stamps[0]) * 1e-9
-                pushes = push_schedule(t, rng, force)
+                pushes = seeded_pushes(t, seed, k, force)
                 fb, shape = push_profile(t, pushes)
                 current, wrench, tau = add_push(robot, rec.q, rec.current, fb)
                 core = fresh_core(model, config)
@@ -210,12 +228,8 @@ def plot(results: dict, path: Path, baseline: dict | None = None) -> None:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--shared", type=Path, default=Path("../shared"))
-    parser.add_argument("--model", default=str(resource_dir("trained_models") / "ur10e_delan_motor.pt"))
-    parser.add_argument("--params", default=str(params_path("estimator")))
-    parser.add_argument("--seeds", default="0,1")
+    add_run_args(parser)
     parser.add_argument("--forces", default="10,20,40", help="push forces [N]")
-    parser.add_argument("--runs", default="", help="comma-separated name parts (default: all)")
     parser.add_argument("--set", default="", help="config overrides, e.g. contact_statistic=chi2")
     parser.add_argument("--json", type=Path)
     parser.add_argument("--plot", type=Path)
@@ -228,9 +242,7 @@ def main() -> None:
         kind = type(getattr(config, key))
         config = replace(config, **{key: value.lower() in ("1", "true") if kind is bool
                                     else kind(value)})
-    runs = held_out_runs(root)
-    if args.runs:
-        runs = [p for p in runs if any(part in p.stem for part in args.runs.split(","))]
+    runs = selected(held_out_runs(root), args.runs)
     start = time.time()
     res = run(args.model, runs, [int(s) for s in args.seeds.split(",")], config,
               tuple(float(f) for f in args.forces.split(",")))
