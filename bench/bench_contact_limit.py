@@ -62,11 +62,8 @@ def main() -> None:
         raise SystemExit("the model carries no calibrated residual spread (delan calibrate)")
     robot = getattr(model, "robot_model", None) or make_model("nominal").robot_model
     every = held_out_runs(args.shared / "data" / "ur10e_real")
-    runs = selected(every, args.runs)
     pushes_rows, margins = [], []
-    for k, path in enumerate(every):  # k: the run's number in the full list (its pushes' seed)
-        if path not in runs:
-            continue
+    for k, path in selected(every, args.runs):  # k: the run's number in the full list (its pushes' seed)
         rec, _ = import_csv(path, "ur10e")
         t = (rec.stamps - rec.stamps[0]) * 1e-9
         _, dev0, sigma0, stat0, reg0, test = recorded_run(model, config, rec, rec.current)

@@ -65,9 +65,11 @@ def add_run_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--runs", default="", help="comma-separated name parts (default: all)")
 
 
-def selected(runs: list[Path], names: str) -> list[Path]:
-    """The runs whose name contains one of the comma-separated parts of ``names`` ("": all)."""
-    return [p for p in runs if any(part in p.stem for part in names.split(","))] if names else runs
+def selected(runs: list[Path], names: str) -> list[tuple[int, Path]]:
+    """(number in ``runs``, run) of the runs whose name contains one of the comma-separated parts
+    of ``names`` ("": all); the number seeds the run's pushes, so a selection keeps them."""
+    return [(k, p) for k, p in enumerate(runs)
+            if not names or any(part in p.stem for part in names.split(","))]
 
 
 def seeded_pushes(t: np.ndarray, seed: int, k: int, force: float) -> list[dict]:
@@ -118,19 +120,19 @@ def score_run(t, flags, pushes, tau, qd, onsets=None) -> tuple[list[dict], int]:
     return rows, int(np.sum(~claimed))
 
 
-def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorConfig,
+def run(model_file: str, runs: list[tuple[int, Path]], seeds: list[int], config: EstimatorConfig,
         forces=FORCES) -> dict:
     model = make_model(model_file, "ur10e")
     robot = getattr(model, "robot_model", None) or make_model("nominal").robot_model
     data = []
-    for path in runs:
+    for k, path in runs:
         rec, _ = import_csv(path, "ur10e")
-        data.append((path.stem, rec, conditioning(robot, rec.q)))
-    results: dict = {"model": model_file, "runs": [n for n, _, _ in data], "levels": {}}
-    seconds = sum(float((r.stamps[-1] - r.stamps[0]) * 1e-9) for _, r, _ in data)
+        data.append((k, path.stem, rec, conditioning(robot, rec.q)))
+    results: dict = {"model": model_file, "runs": [n for _, n, _, _ in data], "levels": {}}
+    seconds = sum(float((r.stamps[-1] - r.stamps[0]) * 1e-9) for _, _, r, _ in data)
     # contact-free: false events and |F| where nothing pushes
     free_events, free_f = 0, []
-    for name, rec, smin in data:
+    for _, name, rec, smin in data:
         core = fresh_core(model, config)
         out = core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
         free_events += len(out.events)
@@ -148,7 +150,7 @@ def run(model_file: str, runs: list[Path], seeds: list[int], config: EstimatorCo
     for force in forces:
         rows, false, err, err_on, quiet = [], 0, [], [], []
         for seed in seeds:
-            for k, (name, rec, smin) in enumerate(data):
+            for k, name, rec, smin in data:
                 t = (rec.stamps - rec.stamps[0]) * 1e-9
                 pushes = seeded_pushes(t, seed, k, force)
                 fb, shape = push_profile(t, pushes)

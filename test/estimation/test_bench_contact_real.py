@@ -47,3 +47,15 @@ def test_contact_limit_benchmark_on_a_moving_run(ur10e_real, tmp_path) -> None:
     assert bands[-1]["detected"] == bands[-1]["pushes"]  # 1.5 x the threshold by itself: found
     (name, margin), = res["margins"].items()
     assert name == "ur-20_02_19_15harm50sec" and 0 < margin["moving"] < 1.0
+
+
+def test_a_run_selection_keeps_each_runs_number() -> None:
+    """``--runs`` keeps a run's number in the full list (its pushes' seed) in both benchmarks, so a
+    selected run gets the pushes it gets in the full benchmark."""
+    sys.path.insert(0, str(REPO / "bench"))
+    from bench_contact_real import selected
+
+    runs = [Path(f"/d/ur-{name}.csv") for name in ("p1", "p2", "ptp", "p5", "joint_2")]
+    assert selected(runs, "") == list(enumerate(runs))
+    assert selected(runs, "p5,joint") == [(3, runs[3]), (4, runs[4])]
+    assert selected(runs, "nothing") == []
