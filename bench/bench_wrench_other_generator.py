@@ -14,6 +14,8 @@ torque and the force error of the solve fed with the true torque (the default ro
     ... --model /tmp/bwo/delan-mkf.pt     # reuse the model of an earlier run (no training)
     ... --quick                           # 60 s training run, 10 epochs, 40 s test (a smoke run)
     ... --sources                         # where the error comes from
+    ... --train epochs=1 lr=0 lr_physics=0  # TrainConfig overrides (here: the least-squares start)
+    ... --lever-arm 0.05                  # wrench_lever_arm for every row
 """
 
 from __future__ import annotations
@@ -45,13 +47,14 @@ START = 0.5  # [s] observer / filter start-up left out
 
 
 def train(out: Path, seconds: float, plant, rate: float, epochs: int | None, max_minutes: float,
-          seed: int, cap_clock: str = "cpu") -> tuple[Path, dict]:
-    """delan-mkf on one run with the F/T wrench; the saved file and the training figures."""
+          seed: int, cap_clock: str = "cpu", overrides: dict | None = None) -> tuple[Path, dict]:
+    """delan-mkf on one run with the F/T wrench (``overrides``: TrainConfig fields); the saved
+    file and the training figures."""
     robot = load_robot("ur10e")
     run = generate(plant, seconds, seed=1, rate=rate)
     data = dataset_from_recordings([run.recording], robot="ur10e")
     config = TrainConfig(model="delan-mkf", seed=seed, progress=False, max_minutes=max_minutes,
-                         cap_clock=cap_clock)
+                         cap_clock=cap_clock, **(overrides or {}))
     if epochs:
         config.epochs = epochs
     t0 = time.perf_counter()
@@ -137,6 +140,10 @@ def main() -> None:
                         help="training cap (default: TrainConfig's)")
     parser.add_argument("--cap-clock", default="cpu", choices=("cpu", "wall"),
                         help="the cap counts this process's CPU time (same model on a loaded machine)")
+    parser.add_argument("--train", nargs="*", default=[], metavar="KEY=NUMBER",
+                        help="TrainConfig overrides, e.g. epochs=1 lr=0 lr_physics=0 (the least-squares start)")
+    parser.add_argument("--lever-arm", type=float, default=None,
+                        help="wrench_lever_arm for every row (default: params/estimator.yaml's)")
     parser.add_argument("--quick", action="store_true", help="60 s training, 10 epochs, 40 s test")
     parser.add_argument("--sources", action="store_true",
                         help="also the error sources (true external torque through the solve, ...)")
@@ -149,12 +156,15 @@ def main() -> None:
     model_path = args.model
     if model_path is None:
         model_path, report["training"] = train(args.out, args.seconds, plant, args.rate, args.epochs,
-                                               args.max_minutes, args.seed,
-                                               args.cap_clock)
+                                               args.max_minutes, args.seed, args.cap_clock,
+                                               {k: int(v) if k == "epochs" else float(v) for k, v in
+                                                (item.split("=", 1) for item in args.train)})
         print("trained:", report["training"], flush=True)
     model = make_model(model_path, "ur10e")
     test = generate(plant, args.test_seconds, seed=args.test_seed, rate=args.rate).recording
     base = EstimatorConfig.from_params(load_estimator_params())
+    if args.lever_arm is not None:
+        base = replace(base, wrench_lever_arm=args.lever_arm)
     calibrated = make_model(calibrate_copy(model_path, model, plant, args), "ur10e")
     rows = {"delan-mkf wrench (default)": (model, base),
             "delan-mkf force": (model, replace(base, wrench_mode="force")),
