@@ -14,7 +14,7 @@ torque and the force error of the solve fed with the true torque (the default ro
     ... --model /tmp/bwo/delan-mkf.pt     # reuse the model of an earlier run (no training)
     ... --quick                           # 60 s training run, 10 epochs, 40 s test (a smoke run)
     ... --sources                         # where the error comes from
-    ... --train epochs=1 lr=0 lr_physics=0  # TrainConfig overrides (here: the least-squares start)
+    ... --train epochs=0                  # TrainConfig overrides (here: the least-squares start only)
     ... --lever-arm 0.05                  # wrench_lever_arm for every row
 """
 
@@ -141,7 +141,7 @@ def main() -> None:
     parser.add_argument("--cap-clock", default="cpu", choices=("cpu", "wall"),
                         help="the cap counts this process's CPU time (same model on a loaded machine)")
     parser.add_argument("--train", nargs="*", default=[], metavar="KEY=NUMBER",
-                        help="TrainConfig overrides, e.g. epochs=1 lr=0 lr_physics=0 (the least-squares start)")
+                        help="TrainConfig overrides, e.g. epochs=0 (the least-squares start only)")
     parser.add_argument("--lever-arm", type=float, default=None,
                         help="wrench_lever_arm for every row (default: params/estimator.yaml's)")
     parser.add_argument("--quick", action="store_true", help="60 s training, 10 epochs, 40 s test")

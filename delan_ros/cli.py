@@ -181,7 +181,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     bag_robot_arg(p)
     p.add_argument("--out", type=Path, required=True, help="output model file (.pt)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--epochs", type=int, default=None, help="maximum epochs (default 150)")
+    p.add_argument("--epochs", type=int, default=None,
+                   help="maximum epochs (default 150); 0: the least-squares identification only, "
+                        "no gradient phase (docs/models.md, Training)")
     p.add_argument("--lambda", dest="lam", type=float, default=None,
                    help="weight of the kinematic loss of jf / kf models (default 1)")
     p.add_argument("--data-fraction", type=positive_float, default=1.0,

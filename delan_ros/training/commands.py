@@ -48,8 +48,9 @@ def train_from_files(bags: Sequence[Path], robot: RobotParams, out: Path, config
     text = (f"trained {config.model} for {robot_model.name} on {len(ds)} samples "
             f"({n_traj} {'trajectory' if n_traj == 1 else 'trajectories'}, "
             f"{result.data_summary['val_samples']} held out for "
-            f"validation) in {m['prior_seconds'] + m['train_seconds']:.0f} s, {m['epochs']} epochs, "
-            f"{m['samples_per_second']:.0f} samples/s\n{stop_text(m['stop'])}\n"
+            f"validation) in {m['prior_seconds'] + m['train_seconds']:.0f} s, {m['epochs']} epochs"
+            + (f", {m['samples_per_second']:.0f} samples/s" if m["epochs"] else "")
+            + f"\n{stop_text(m['stop'])}\n"
             f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
             + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}"
             + "".join(f"\nWARNING: {w}" for w in m.get("warnings", [])))
@@ -60,6 +61,8 @@ def train_from_files(bags: Sequence[Path], robot: RobotParams, out: Path, config
 
 def stop_text(stop: dict[str, Any]) -> str:
     """Why training ended, at which epoch, and which epoch's weights were kept."""
+    if stop["reason"] == "least_squares":
+        return "no gradient phase (--epochs 0): the model is the least-squares identification"
     kept = f"; kept the weights of epoch {stop['best_epoch']} (best validation loss)"
     if stop["reason"] == "patience":
         return (f"stopped early at epoch {stop['epoch']} of {stop['max_epochs']}: the validation "

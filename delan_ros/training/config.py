@@ -14,7 +14,7 @@ class TrainConfig:
 
     model: str = "delan-motor"
     seed: int = 0
-    epochs: int = 150  # maximum epochs
+    epochs: int = 150  # maximum epochs; 0: the least-squares start only (no gradient phase)
     batch_size: int = 256
     lr: float = 1e-3  # networks
     lr_physics: float = 3e-3  # friction, motor and gain parameters (start from least squares)
@@ -50,9 +50,13 @@ class TrainConfig:
             raise ValueError(f"data fraction must be in (0, 1], got {self.data_fraction}")
         if not 0 < self.val_fraction < 1:
             raise ValueError(f"validation fraction must be in (0, 1), got {self.val_fraction}")
-        for key in ("epochs", "batch_size", "threads"):
+        for key in ("batch_size", "threads"):
             if getattr(self, key) < 1:
                 raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
+        if self.epochs < 0:
+            raise ValueError(f"epochs must be >= 0, got {self.epochs}")
+        if self.epochs == 0 and not self.friction_init:
+            raise ValueError("epochs 0 keeps the least-squares start, which friction_init turns off")
         if self.lam < 0:
             raise ValueError(f"lambda must be >= 0, got {self.lam}")
         if self.cap_clock not in ("wall", "cpu"):

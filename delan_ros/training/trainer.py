@@ -482,6 +482,8 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     gen = torch.Generator().manual_seed(config.seed)
     best, best_state, bad, history = float("inf"), None, 0, []
     best_epoch, stop = -1, "epochs"  # why the loop ended: epochs, patience or time
+    if config.epochs == 0:  # the least-squares start is the model
+        best, stop = evaluate_loss(net, va, weight, config.lam, sequences=seq_va)["loss"], "least_squares"
     t1 = time.perf_counter()
     clock = time.process_time if config.cap_clock == "cpu" else time.perf_counter
     c1 = clock()
