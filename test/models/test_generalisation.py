@@ -23,6 +23,7 @@ from independent_generator import generate, make_plant  # noqa: E402
 from delan_ros.data.datasets import dataset_from_recordings  # noqa: E402
 from delan_ros.estimation.core import make_model  # noqa: E402
 from delan_ros.robot import load_robot  # noqa: E402
+from delan_ros.training.commands import stop_text  # noqa: E402
 from delan_ros.training.config import TrainConfig  # noqa: E402
 from delan_ros.training.evaluation import evaluate_dataset  # noqa: E402
 from delan_ros.training.trainer import train_model  # noqa: E402
@@ -51,6 +52,7 @@ def test_epochs_0_keeps_the_least_squares_identification() -> None:
     robot = load_robot("ur10e")
     result = train_model(train, TrainConfig(model="delan-mkf", epochs=0, progress=False), robot)
     assert result.metrics["stop"]["reason"] == "least_squares" and result.history == []
+    assert "--epochs 0" in stop_text(result.metrics["stop"])  # what delan train prints
     assert 0 < result.metrics["best_val_loss"] < 1.0
     r2 = evaluate_dataset(result.model, other)
     assert r2.r2_mean >= THRESHOLD and min(r2.r2) > 0.9, r2.r2
