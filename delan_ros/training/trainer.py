@@ -474,6 +474,9 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     if config.friction_init:
         friction_init = init_friction_least_squares(net, robot, train_ds,
                                                     _presliding_np(train_ds, net, delta))
+    if config.epochs == 0 and not friction_init:
+        raise ValueError(f"model '{spec.name}' has no least-squares start: epochs 0 would leave it "
+                         "untrained")
     t_prior = time.perf_counter() - t0
     network, physical = net.parameter_groups()
     groups = [{"params": network, "lr": config.lr}, {"params": physical, "lr": config.lr_physics}]

@@ -60,3 +60,5 @@ def test_epochs_0_keeps_the_least_squares_identification() -> None:
     assert nominal.r2_mean < 0.5, nominal.r2
     with pytest.raises(ValueError, match="least-squares start"):
         TrainConfig(epochs=0, friction_init=False)
+    with pytest.raises(ValueError, match="no least-squares start"):  # nothing to identify
+        train_model(train, TrainConfig(model="ffnn", epochs=0, progress=False), robot)
