@@ -44,7 +44,7 @@ def test_core_setters_go_through_the_config() -> None:
 
 def test_train_and_sim_configs_refuse_bad_values_when_built() -> None:
     with pytest.raises(ValueError, match="epochs"):
-        TrainConfig(epochs=0)
+        TrainConfig(epochs=-1)  # 0 is the least-squares start only
     with pytest.raises(ValueError, match="data fraction"):
         TrainConfig(data_fraction=1.5)
     with pytest.raises(ValueError, match="duration"):
