@@ -22,6 +22,7 @@ from typing import Sequence
 import numpy as np
 
 from delan_ros.data.importers import physical_bounds
+from delan_ros.estimation.observer import all_true
 from delan_ros.estimation.sync import InputError
 from delan_ros.robot.params import RobotParams
 
@@ -55,7 +56,7 @@ class InputGuard:
 
     def check_range(self, what: str, values: np.ndarray, bound: np.ndarray, unit: str) -> None:
         ok = np.abs(values) <= bound
-        if False in ok.ravel().tolist():  # (cheaper per sample than a numpy reduction)
+        if not all_true(ok):
             j = int(np.flatnonzero(~ok)[0])
             raise InputError(f"{what} out of the robot's range: joint {j} {values[j]:.4g} {unit} "
                              f"(|limit| {bound[j]:.4g})")
@@ -124,11 +125,11 @@ class InputGuard:
 
     def _follows(self, t0: int, q0: np.ndarray, t1: int, q1: np.ndarray) -> bool:
         dt = max((t1 - t0) * 1e-9, self.min_dt)
-        return False not in (np.abs(q1 - q0) <= self.speed * dt + 0.02).ravel().tolist()
+        return all_true(np.abs(q1 - q0) <= self.speed * dt + 0.02)
 
     def _velocity_follows(self, t0: int, qd0: np.ndarray, t1: int, qd1: np.ndarray) -> bool:
         dt = max((t1 - t0) * 1e-9, self.min_dt)
-        return False not in (np.abs(qd1 - qd0) <= ACCELERATION * dt + VELOCITY_STEP).ravel().tolist()
+        return all_true(np.abs(qd1 - qd0) <= ACCELERATION * dt + VELOCITY_STEP)
 
     def _accept(self, stamp_ns: int, q: np.ndarray, qd: np.ndarray, key: tuple[str, ...]) -> None:
         self._last = (stamp_ns, q.copy(), np.array(qd, dtype=float), key)

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 
-def _all(mask: np.ndarray) -> bool:
+def all_true(mask: np.ndarray) -> bool:
     """``np.all`` of the few values of one sample without numpy's per-call overhead."""
     return False not in mask.ravel().tolist()
 
@@ -62,7 +62,7 @@ class MomentumObserver:
             self._r = np.zeros_like(self.gain)
             return self._r.copy()
         kdt = self.gain * dt
-        if _all(kdt <= 0.5):
+        if all_true(kdt <= 0.5):
             self._integral += (beta + self._r) * dt
             self._r = self.gain * (p - self._p0 - self._integral)
             return self._r.copy()
