@@ -197,6 +197,9 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                    help="resample the bags to this rate first")
     p.add_argument("--prior-steps", type=int, default=None,
                    help="steps fitting the networks to the nominal model first (default 1500)")
+    p.add_argument("--fixed-friction", action="store_true",
+                   help="keep the configured friction structure (default: the least-squares start "
+                        "picks held / memoryless friction and the Coulomb velocity scale on validation)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     topic_args(p)
     p.set_defaults(handler=_run_train)
@@ -210,7 +213,8 @@ def _run_train(args: argparse.Namespace) -> int:
         ("epochs", args.epochs), ("lam", args.lam), ("val_fraction", args.val_fraction),
         ("max_minutes", args.max_minutes), ("prior_steps", args.prior_steps)) if value is not None}
     config = TrainConfig(model=args.model, seed=args.seed, data_fraction=args.data_fraction,
-                         threads=args.threads, progress=not args.no_progress, **given)
+                         threads=args.threads, progress=not args.no_progress,
+                         friction_select=not args.fixed_friction, **given)
     robot = robot_params(bags_robot(args.bags, args.robot))  # resolved once, passed as a value
     from delan_ros.estimation.calibrate import calibrate_after_training
 

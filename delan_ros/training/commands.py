@@ -51,12 +51,27 @@ def train_from_files(bags: Sequence[Path], robot: RobotParams, out: Path, config
             f"validation) in {m['prior_seconds'] + m['train_seconds']:.0f} s, {m['epochs']} epochs"
             + (f", {m['samples_per_second']:.0f} samples/s" if m["epochs"] else "")
             + f"\n{stop_text(m['stop'])}\n"
-            f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
+            + structure_text(m["friction_init"].get("structure"))
+            + f"validation: mean R2 {np.mean(val['r2']):.4f}, NMSE "
             + " ".join(f"{v:.4f}" for v in val["nmse"]) + f"\nwrote {out}"
             + "".join(f"\nWARNING: {w}" for w in m.get("warnings", [])))
     result.data_summary["external_forces"] = bool(
         ds.has_wrench and np.any(np.abs(ds.wrench[ds.wrench_valid]) > 1.0))
     return result, text
+
+
+def structure_text(structure: dict[str, Any] | None) -> str:
+    """One line on the friction structure the least-squares start chose (empty if it chose none)."""
+    if not structure:
+        return ""
+    configured = structure["tried"][0]
+    held = "held at standstill" if structure["friction_hold"] else "memoryless (not held at standstill)"
+    chosen = next(t for t in structure["tried"] if (t["friction_hold"], t["coulomb_scale"])
+                  == (structure["friction_hold"], structure["coulomb_scale"]))
+    which = ("the configured one" if chosen is configured else
+             f"validation loss {chosen['val_loss']:.4g} against {configured['val_loss']:.4g} configured")
+    return (f"friction structure: {held}, Coulomb velocity scale x {structure['coulomb_scale']:g} ({which}; "
+            "--fixed-friction keeps the configured one)\n")
 
 
 def stop_text(stop: dict[str, Any]) -> str:

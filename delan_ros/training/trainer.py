@@ -276,6 +276,53 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
     return coefs
 
 
+COULOMB_SCALES = (1.0, 0.25, 0.1)  # candidate factors on the Coulomb velocity scale eps (friction_select)
+SELECT_MARGIN = 0.05  # another friction structure than the configured one must lower the validation loss by this share
+
+
+def select_friction_structure(net: ZooModel, robot: RobotModel, ds: Dataset, z: np.ndarray | None,
+                              val: dict[str, torch.Tensor], weight: torch.Tensor, lam: float,
+                              sequences: list[dict[str, Any]]) -> dict[str, Any]:
+    """The least-squares start (:func:`init_friction_least_squares`) of each candidate friction
+    structure; the best on the validation loss is kept (``TrainConfig.friction_select``).
+
+    Candidates: the Coulomb transition tanh(r qd / eps) with eps times each of
+    :data:`COULOMB_SCALES`, and the held friction (``ModelConfig.friction_hold``: the Stribeck and
+    direction levels follow the presliding state and hold at standstill) on as configured or off.
+    A real joint holds its friction at rest and its transition is set by its gear; a simulated
+    or other arm may have a sharper, memoryless one: which one the data show is measured, on the
+    validation trajectories, not assumed (docs/models.md, "Friction structure"). The configured
+    structure (the first candidate) is kept unless another lowers the validation loss by
+    :data:`SELECT_MARGIN`. Models without the motor friction head get the plain least-squares start.
+    """
+    if not hasattr(net, "mf_eps_raw"):
+        return init_friction_least_squares(net, robot, ds, z)
+    holds = [net.config.friction_hold]
+    if net.config.friction_hold and net.config.presliding and any(getattr(t, "held", False) for t in net.model_terms):
+        holds.append(False)
+    start = {k: v.detach().clone() for k, v in net.state_dict().items()}
+    eps0 = torch.nn.functional.softplus(start["mf_eps_raw"])
+    tried = []
+    for hold in holds:
+        for factor in COULOMB_SCALES:
+            net.load_state_dict(start)
+            net.config.friction_hold = hold
+            with torch.no_grad():
+                net.mf_eps_raw.copy_(torch.log(torch.expm1(factor * eps0)))
+            coefs = init_friction_least_squares(net, robot, ds, z)
+            loss = evaluate_loss(net, val, weight, lam, sequences=sequences)["loss"]
+            tried.append((loss, hold, factor, coefs, {k: v.detach().clone() for k, v in net.state_dict().items()}))
+    best = min(tried, key=lambda c: c[0])
+    if best[0] >= tried[0][0] * (1 - SELECT_MARGIN):  # not clearly better: the configured structure
+        best = tried[0]
+    _, hold, factor, coefs, state = best
+    net.load_state_dict(state)
+    net.config.friction_hold = hold
+    summary = [{"friction_hold": h, "coulomb_scale": f, "val_loss": loss} for loss, h, f, _, _ in tried]
+    log.info("friction structure: held %s, Coulomb velocity scale x %g (of %s)", hold, factor, summary)
+    return {**coefs, "structure": {"friction_hold": hold, "coulomb_scale": factor, "tried": summary}}
+
+
 RIDGE = 1e-4  # least-squares start of the model terms: ridge on their (column-scaled) parameters
 
 
@@ -318,8 +365,10 @@ def _joint_least_squares(columns: list[np.ndarray], term_columns: list[np.ndarra
     ridge[:, sum(sizes):] = np.sqrt(RIDGE * n * N) * np.eye(m)
     lower = np.concatenate([np.zeros(sum(sizes)), *[lo for lo, _ in term_bounds]])
     upper = np.concatenate([np.full(sum(sizes), np.inf), *[hi for _, hi in term_bounds]])
-    fit = lsq_linear(np.concatenate([A, ridge]), np.concatenate([b, np.zeros(m)]),
-                     bounds=(lower * scale, upper * scale), method="trf", lsmr_tol="auto")
+    # the same bounded problem on its triangular factor: ||M x - rhs|| = ||R11 x - r12|| + const
+    R = np.linalg.qr(np.column_stack([np.concatenate([A, ridge]), np.concatenate([b, np.zeros(m)])]), mode="r")
+    k = A.shape[1]
+    fit = lsq_linear(R[:k, :k], R[:k, k], bounds=(lower * scale, upper * scale), method="trf", lsmr_tol="auto")
     x = fit.x / scale
     out, col = [], 0
     for size in sizes:
@@ -449,7 +498,7 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     train_ds, val_ds = _split(ds, config.val_fraction, config.seed)
     norm = Normalisation.from_data(train_ds.qd, train_ds.qdd, train_ds.current)
     params = robot.params
-    net = ZooModel(spec.name, config.model_config, gear_ratio=params.gear_ratio,
+    net = ZooModel(spec.name, replace(config.model_config), gear_ratio=params.gear_ratio,
                    drive_gain=params.drive_gain, max_torque=params.max_torque, norm=norm,
                    seed=config.seed)
     delta = config.model_config.presliding_delta
@@ -470,8 +519,13 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
                                        rigid=True, kinematics=False)
     if spec.external != "none" and config.model_config.kin_prior == "pretrain":
         prior_logs.update(pretrain_kinematics(net, tr, config.prior_steps, seed=config.seed))
-    friction_init = {}
-    if config.friction_init:
+    friction_init: dict[str, Any] = {}
+    if config.friction_init and config.friction_select:
+        friction_init = select_friction_structure(net, robot, train_ds, _presliding_np(train_ds, net, delta),
+                                                  va, weight, config.lam, seq_va)
+        config = replace(config, model_config=replace(config.model_config,
+                                                      friction_hold=net.config.friction_hold))
+    elif config.friction_init:
         friction_init = init_friction_least_squares(net, robot, train_ds,
                                                     _presliding_np(train_ds, net, delta))
     if config.epochs == 0 and not friction_init:

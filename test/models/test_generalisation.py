@@ -14,6 +14,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -22,6 +23,7 @@ from independent_generator import generate, make_plant  # noqa: E402
 
 from delan_ros.data.datasets import dataset_from_recordings  # noqa: E402
 from delan_ros.estimation.core import make_model  # noqa: E402
+from delan_ros.models.modelfile import load_checkpoint_model, save_model  # noqa: E402
 from delan_ros.robot import load_robot  # noqa: E402
 from delan_ros.training.commands import stop_text  # noqa: E402
 from delan_ros.training.config import TrainConfig  # noqa: E402
@@ -62,3 +64,41 @@ def test_epochs_0_keeps_the_least_squares_identification() -> None:
         TrainConfig(epochs=0, friction_init=False)
     with pytest.raises(ValueError, match="no least-squares start"):  # nothing to identify
         train_model(train, TrainConfig(model="ffnn", epochs=0, progress=False), robot)
+
+
+def test_least_squares_start_picks_the_friction_the_data_show(tmp_path: Path) -> None:
+    """``friction_select``: the least-squares start tries the Coulomb transition's velocity scale
+    and the friction held at standstill on or off, and keeps what the validation run shows.
+    The generator's default friction is memoryless and sharp ((level + Stribeck) tanh(v / 2e-3),
+    0 at rest): the held levels and the 0.026 rad/s transition of the configured start then miss
+    every reversal (measured: another trajectory's mean R² 0.979, wrist 1 0.962, configured;
+    0.995, every joint >= 0.99, selected). Its bristle friction holds at rest like the real UR10e's:
+    the configured structure is kept there, the same start to 1e-3 in R². Fails on the base
+    commit (no ``friction_select``, no ``structure`` in the fit's record)."""
+    robot = load_robot("ur10e")
+    for bristle in (None, 3e-4):
+        plant = make_plant("ur10e", 0, bristle=bristle)
+        train = dataset_from_recordings([generate(plant, 60.0, seed=1).recording], robot="ur10e")
+        other = dataset_from_recordings([generate(plant, 30.0, seed=2).recording], robot="ur10e")
+        fits = {select: train_model(train, TrainConfig(model="delan-mkf", epochs=0, progress=False,
+                                                       friction_select=select), robot)
+                for select in (True, False)}
+        structure = fits[True].metrics["friction_init"]["structure"]
+        assert len(structure["tried"]) == 6 and "structure" not in fits[False].metrics["friction_init"]
+        r2 = {select: evaluate_dataset(fit.model, other) for select, fit in fits.items()}
+        assert fits[True].model.net.config.friction_hold is structure["friction_hold"]
+        if bristle is None:
+            assert not structure["friction_hold"] and structure["coulomb_scale"] < 1, structure
+            assert r2[True].r2_mean > r2[False].r2_mean + 0.01, (r2[True].r2, r2[False].r2)
+            assert min(r2[True].r2) > 0.985, r2[True].r2
+            assert fits[True].config.model_config.friction_hold is False  # the training record
+            assert TrainConfig().model_config.friction_hold  # the caller's default untouched
+            p = robot.params
+            path = save_model(tmp_path / "m.pt", fits[True].model, gear_ratio=p.gear_ratio,
+                              max_torque=p.max_torque, drive_gain=p.drive_gain)
+            loaded = load_checkpoint_model(path, "ur10e")
+            assert loaded.net.config.friction_hold is False
+            assert np.allclose(evaluate_dataset(loaded, other).r2, r2[True].r2)  # the file predicts the same
+        else:
+            assert structure["friction_hold"] and structure["coulomb_scale"] == 1, structure
+            assert abs(r2[True].r2_mean - r2[False].r2_mean) < 1e-3

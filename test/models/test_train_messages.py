@@ -46,3 +46,19 @@ def test_time_cap_and_full_run_say_so(bag, tmp_path):
     assert "stopped at epoch 1 of 50: the 1e-09 min cap (--max-minutes) was reached" in text
     metrics, text = _train(bag, tmp_path, epochs=2)
     assert metrics["epochs"] == 2 and "ran all 2 epochs (--epochs)" in text
+
+
+def test_the_friction_structure_it_chose_is_said(bag, tmp_path, capsys):
+    """The least-squares start's choice (docs/models.md, "Friction structure") is one line of the
+    summary; ``--fixed-friction`` keeps the configured structure and says nothing of it."""
+    out = tmp_path / "m.pt"
+    argv = ["train", str(bag), "--model", "delan-motor", "--robot", "ur5e", "--out", str(out),
+            "--epochs", "0", "--prior-steps", "10", "--no-progress"]
+    assert main(argv) == 0
+    line = re.search(r"friction structure: (held at standstill|memoryless \(not held at standstill\)), "
+                     r"Coulomb velocity scale x (1|0\.25|0\.1) \((the configured one|validation loss [\d.e-]+ "
+                     r"against [\d.e-]+ configured); --fixed-friction keeps the configured one\)",
+                     capsys.readouterr().out)
+    assert line, "no friction structure line"
+    assert main([*argv, "--fixed-friction"]) == 0
+    assert "friction structure" not in capsys.readouterr().out

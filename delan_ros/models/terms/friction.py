@@ -20,6 +20,8 @@ at every stop. With ``friction_hold`` they use the motor model's presliding stat
 keeps its value at rest, so T_st exp(-(qd / v_st)^2) z holds the breakaway excess and a |z| the
 direction's level at a stop. The callers hand z over in the terms' ``nominal`` dict under
 :data:`HOLD_KEY` (:func:`held_states`); model files from before keep s (``old_files``).
+``delan train``'s least-squares start turns the hold off where the validation data show a
+memoryless friction (:func:`delan_ros.training.trainer.select_friction_structure`).
 """
 
 from __future__ import annotations
