@@ -8,7 +8,8 @@ the difference is the observer's response to the push), whitened with the contac
 low- and high-passed as the test does, projected on the tool0 force directions. A push whose own
 statistic stays below the threshold can only be found where the model error happens to add to
 it. The second table: per held-out run the largest contact-free statistic of each regime over
-its threshold (the margin a lower threshold would eat).
+its threshold (the margin a lower threshold would eat). The pushes are also counted by the kind of
+run: joint-wise (one joint moves, the others are held) or multi-joint.
 
     OMP_NUM_THREADS=1 PYTHONPATH=. python bench/bench_contact_limit.py [--seeds 0,1] [--force 20]
         [--runs joint_2,ptp] [--model FILE] [--json out.json]
@@ -30,6 +31,11 @@ from delan_ros.estimation.core import EstimatorConfig, EstimatorCore, load_estim
 from delan_ros.estimation.uncertainty import REGIMES
 
 BANDS = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, np.inf)  # push's own statistic / threshold
+
+
+def run_kind(path: Path) -> str:
+    """joint-wise (one joint moves, the others are held) or multi-joint (every joint moves)."""
+    return "joint-wise" if path.parent.name == "jointwise_motion" else "multi-joint"
 
 
 def recorded_run(model, config: EstimatorConfig, rec, current: np.ndarray):
@@ -86,8 +92,9 @@ def main() -> None:
                         or np.max(np.abs(rec.qd[inside])) < REST_SPEED):
                     continue  # not observable, or at rest
                 ratio = float(np.max(own[window] / levels[reg[window]]))
-                pushes_rows.append((ratio, bool(flags[window].any())))
-    r = np.array(pushes_rows, dtype=float).reshape(-1, 2)
+                pushes_rows.append((ratio, bool(flags[window].any()), run_kind(path)))
+    kinds = [row[2] for row in pushes_rows]
+    r = np.array([row[:2] for row in pushes_rows], dtype=float).reshape(-1, 2)
     print(f"{len(r)} observable moving pushes of {args.force:g} N, {int(r[:, 1].sum())} detected")
     print("| push's own statistic / threshold | pushes | detected |")
     print("|---|---|---|")
@@ -96,12 +103,20 @@ def main() -> None:
         m = (r[:, 0] >= lo) & (r[:, 0] < hi)
         bands.append({"from": lo, "to": hi, "pushes": int(m.sum()), "detected": int(r[m, 1].sum())})
         print(f"| {lo:g} - {hi:g} | {int(m.sum())} | {int(r[m, 1].sum())} |")
+    print("\n| runs | pushes | own statistic >= threshold | detected |")
+    print("|---|---|---|---|")
+    by_kind = {}
+    for kind in dict.fromkeys(kinds):
+        m = np.array([k == kind for k in kinds])
+        by_kind[kind] = {"pushes": int(m.sum()), "own_above": int((r[m, 0] >= 1).sum()),
+                         "detected": int(r[m, 1].sum())}
+        print(f"| {kind} | {m.sum()} | {by_kind[kind]['own_above']} | {by_kind[kind]['detected']} |")
     print("\n| run | largest contact-free statistic / threshold: " + " / ".join(REGIMES) + " |")
     print("|---|---|")
     for name, m in margins:
         print(f"| {name} | " + " / ".join(f"{x:.2f}" for x in m) + " |")
     if args.json:
-        args.json.write_text(json.dumps({"force": args.force, "bands": bands, "margins": {
+        args.json.write_text(json.dumps({"force": args.force, "bands": bands, "by_runs": by_kind, "margins": {
             name: dict(zip(REGIMES, m)) for name, m in margins}}, indent=1, default=str))
 
 
