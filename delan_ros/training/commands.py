@@ -68,10 +68,13 @@ def structure_text(structure: dict[str, Any] | None) -> str:
     held = "held at standstill" if structure["friction_hold"] else "memoryless (not held at standstill)"
     chosen = next(t for t in structure["tried"] if (t["friction_hold"], t["coulomb_scale"])
                   == (structure["friction_hold"], structure["coulomb_scale"]))
-    which = ("the configured one" if chosen is configured else
-             f"validation loss {chosen['val_loss']:.4g} against {configured['val_loss']:.4g} configured")
-    return (f"friction structure: {held}, Coulomb velocity scale x {structure['coulomb_scale']:g} ({which}; "
-            "--fixed-friction keeps the configured one)\n")
+    from delan_ros.training.trainer import SELECT_MARGIN
+
+    which = (f"the configured one: no other start was {SELECT_MARGIN:.0%} better on validation"
+             if chosen is configured else
+             f"validation loss {chosen['val_loss']:.4g} against {configured['val_loss']:.4g} for the "
+             "configured one; --fixed-friction keeps that")
+    return f"friction structure: {held}, Coulomb velocity scale x {structure['coulomb_scale']:g} ({which})\n"
 
 
 def stop_text(stop: dict[str, Any]) -> str:

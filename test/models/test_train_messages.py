@@ -56,8 +56,9 @@ def test_the_friction_structure_it_chose_is_said(bag, tmp_path, capsys):
             "--epochs", "0", "--prior-steps", "10", "--no-progress"]
     assert main(argv) == 0
     line = re.search(r"friction structure: (held at standstill|memoryless \(not held at standstill\)), "
-                     r"Coulomb velocity scale x (1|0\.25|0\.1) \((the configured one|validation loss [\d.e-]+ "
-                     r"against [\d.e-]+ configured); --fixed-friction keeps the configured one\)",
+                     r"Coulomb velocity scale x (1|0\.25|0\.1) \((the configured one: no other start was \d+% "
+                     r"better on validation|validation loss [\d.e-]+ against [\d.e-]+ for the configured "
+                     r"one; --fixed-friction keeps that)\)",
                      capsys.readouterr().out)
     assert line, "no friction structure line"
     assert main([*argv, "--fixed-friction"]) == 0
