@@ -30,7 +30,8 @@ that state: z_j = (r_j - b_j) / sigma_j(x), with
 
 ``held`` 1 - exp(-t / held_s) while the arm moves and joint j has been still for t (its controller
 holds it against stiction: the current ramps and slips, 2 x the spread of a moving joint on the
-training runs' few such samples).
+training runs' few such samples); the ``reversal`` feature is multiplied by 1 - held
+(``reversal_held``): a held joint is not passing a reversal.
 
 Three statistics: ``joint`` (max_j |z_j|), ``chi2`` (sum_j z_j^2, a joint-space test) and
 ``force`` (default): z low-passed over ``smooth_s`` (and, while the arm is not at settled rest,
@@ -83,6 +84,10 @@ class StateSettings:
     # the arm still but not yet settled, and the last moving sample before a stop (known with
     # latency_samples 1), belong to the transient regime (a start or stop, not motion)
     transient_unsettled: bool = True
+    # the reversal feature is 0 where the held feature is 1: a joint held still while others move
+    # is not passing a reversal (before, it read as one throughout: the reversal's wide spread
+    # on every held joint of a joint-wise motion)
+    reversal_held: bool = True
 
 
 @dataclass
@@ -136,7 +141,7 @@ class SpreadModel:
         settings = dict(raw.get("settings", {}))
         # calibrated before these existed: its tails are without them
         for key, off in (("highpass_s", 0.0), ("highpass_freeze", False), ("held_s", 0.0),
-                         ("transient_unsettled", False)):
+                         ("transient_unsettled", False), ("reversal_held", False)):
             settings.setdefault(key, off)
         return cls(coef, StateSettings(**settings),
                    {k: {a: float(b) for a, b in v.items()} for k, v in raw.get("tail", {}).items()},
@@ -273,6 +278,8 @@ class ContactState:
         held = self._held(aqd, dt, moving)
         coupling = np.add.reduce(aqdd, axis=1) / aqdd.shape[1]  # mean |qdd| (cheaper than .mean)
         reversal = np.where(moving[:, None], np.exp(-(qd / st.reversal_speed) ** 2), 0.0)
+        if st.reversal_held and held is not None:
+            reversal *= 1.0 - held
         f = None
         if self.keep_features:
             f = np.empty((n, 6, len(FEATURES)))

@@ -37,15 +37,19 @@ def test_bundled_model_carries_a_calibrated_spread(bundled) -> None:
     assert _core(bundled).contact is not None
 
 
-def _moving_pushes_found(bundled, ur10e_real, seeds: tuple[int, ...], force: float) -> tuple[int, int]:
-    """(found, observable) pushes of ``force`` [N] on the two held-out test_same runs (moving
-    throughout; bench/bench_contact_real.py's schedule per seed): observable when some joint is
-    loaded >= 5 N m while the arm moves, found when flagged within the push (+ 0.3 s); asserts that
-    no event starts outside a push."""
+TEST_SAME = ("identification_data/ur-20_02_19_14harm50sec", "identification_data/ur-20_02_19_15harm50sec")
+
+
+def _moving_pushes_found(bundled, ur10e_real, seeds: tuple[int, ...], force: float,
+                         runs: tuple[str, ...] = TEST_SAME) -> tuple[int, int]:
+    """(found, observable) pushes of ``force`` [N] on held-out runs (default: the two test_same
+    runs, moving throughout; push_schedule per seed): observable when some joint is loaded
+    >= 5 N m while the arm moves, found when flagged within the push (+ 0.3 s); asserts that no
+    event starts outside a push."""
     found, observable = 0, 0
     for seed in seeds:
-        for run in ("ur-20_02_19_14harm50sec", "ur-20_02_19_15harm50sec"):
-            rec, _ = import_csv(ur10e_real / "identification_data" / f"{run}.csv", "ur10e")
+        for run in runs:
+            rec, _ = import_csv(ur10e_real / f"{run}.csv", "ur10e")
             t = (rec.stamps - rec.stamps[0]) * 1e-9
             pushes = push_schedule(t, np.random.default_rng(seed), force)
             current, _, tau = add_push(bundled.robot_model, rec.q, rec.current,
@@ -262,6 +266,38 @@ def test_a_joint_held_still_while_the_arm_moves_gets_its_own_spread(bundled, ur1
     assert np.sqrt(np.mean(z[base_held, 0] ** 2)) < 2.0
 
 
+def test_a_joint_held_still_is_not_at_a_reversal(bundled, ur10e_real) -> None:
+    """The held-out joint-wise run of wrist 3 (the five other joints held still): the reversal
+    feature (exp(-(qd_j / 0.05)^2) while the arm moves, the friction of a joint passing zero
+    velocity) is 0 on a held joint (``reversal_held``), where it read as a reversal throughout
+    before and gave the held shoulder a sigma of about 3 N m against an error of about 1 N m.
+    20 N pushes on the joint-wise runs of the elbow and wrist 1 (base and shoulder held; seeds
+    0-2): 57 of 72 observable found, 50 with the spread calibrated before (cc02eea); no event
+    outside a push."""
+    spread = spread_of(bundled)
+    assert spread.settings.reversal_held
+    rec, _ = import_csv(ur10e_real / "jointwise_motion" / "ur-20_01_22-joint_6.csv", "ur10e")
+    test = ContactTest(spread, 0.1, "force", record=True)
+    bundled.reset_state()
+    core = _core(bundled)
+    test.use_jacobian(core.wrench.jacobian)
+    core.contact, core.detector = test, test.detector
+    core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+    f = np.array([r[1] for r in test.records])
+    held, reversal = f[:, :, FEATURES.index("held")], f[:, :, FEATURES.index("reversal")]
+    moving_arm = np.abs(rec.qd).max(axis=1) >= 0.01
+    shoulder_held = moving_arm & (held[:, 1] > 0.99)
+    assert shoulder_held.mean() > 0.5
+    assert np.all(reversal[shoulder_held, 1] < 0.011)  # exp(-0^2) = 1 before
+    moving_wrist = moving_arm & (np.abs(rec.qd[:, 5]) >= 0.01)
+    assert np.all(reversal[moving_wrist, 5] == np.exp(-(rec.qd[moving_wrist, 5] / 0.05) ** 2))
+    found, observable = _moving_pushes_found(bundled, ur10e_real, (0, 1, 2), 20.0,
+                                             ("jointwise_motion/ur-20_01_22-joint_3",
+                                              "jointwise_motion/ur-20_01_22-joint_4"))
+    assert observable >= 60
+    assert found >= 0.76 * observable, (found, observable)
+
+
 def test_the_high_pass_does_not_absorb_a_strong_push(bundled) -> None:
     """Moving, a 40 N push of 0.7 s: the slow part of the high-pass is frozen while the push
     stands out (some |z_j| > freeze_z), so after the push the statistic is back at the noise
@@ -323,9 +359,9 @@ def test_a_spread_calibrated_before_the_held_feature_keeps_its_behaviour(bundled
     raw = spread_of(bundled).to_dict()
     raw["features"] = raw["features"][:-1]
     raw["coef"] = [row[:-1] for row in raw["coef"]]
-    for key in ("held_s", "highpass_freeze", "transient_unsettled"):
+    for key in ("held_s", "highpass_freeze", "transient_unsettled", "reversal_held"):
         del raw["settings"][key]
     old = SpreadModel.from_dict(raw)
     assert old.coef.shape == (6, len(FEATURES)) and np.all(old.coef[:, -1] == 0.0)
     assert old.settings.held_s == 0.0 and not old.settings.highpass_freeze
-    assert not old.settings.transient_unsettled
+    assert not old.settings.transient_unsettled and not old.settings.reversal_held
