@@ -32,6 +32,17 @@ def _core(model) -> EstimatorCore:
     return EstimatorCore(model, EstimatorConfig.from_params(load_estimator_params()))
 
 
+def _recorded_test(bundled, spread: SpreadModel, rec) -> ContactTest:
+    """The core over a contact-free run with a recording force test (features, deviations, sigma)."""
+    test = ContactTest(spread, 0.1, "force", record=True)
+    bundled.reset_state()
+    core = _core(bundled)
+    test.use_jacobian(core.wrench.jacobian)
+    core.contact, core.detector = test, test.detector
+    core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+    return test
+
+
 def test_bundled_model_carries_a_calibrated_spread(bundled) -> None:
     assert bundled.meta.get("residual_spread"), "run `delan calibrate` on the bundled model"
     assert _core(bundled).contact is not None
@@ -250,12 +261,7 @@ def test_a_joint_held_still_while_the_arm_moves_gets_its_own_spread(bundled, ur1
     rec, _ = import_csv(ur10e_real / "jointwise_motion" / "ur-20_01_22-joint_2.csv", "ur10e")
     spread = spread_of(bundled)
     assert spread.settings.held_s > 0 and spread.coef[0, FEATURES.index("held")] > 0
-    test = ContactTest(spread, 0.1, "force", record=True)
-    bundled.reset_state()
-    core = _core(bundled)
-    test.use_jacobian(core.wrench.jacobian)
-    core.contact, core.detector = test, test.detector
-    core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+    test = _recorded_test(bundled, spread, rec)
     f = np.array([r[1] for r in test.records])[:, :, FEATURES.index("held")]
     z = np.array([r[2] / r[3] for r in test.records])
     moving_arm = np.abs(rec.qd).max(axis=1) >= 0.01
@@ -277,12 +283,7 @@ def test_a_joint_held_still_is_not_at_a_reversal(bundled, ur10e_real) -> None:
     spread = spread_of(bundled)
     assert spread.settings.reversal_held
     rec, _ = import_csv(ur10e_real / "jointwise_motion" / "ur-20_01_22-joint_6.csv", "ur10e")
-    test = ContactTest(spread, 0.1, "force", record=True)
-    bundled.reset_state()
-    core = _core(bundled)
-    test.use_jacobian(core.wrench.jacobian)
-    core.contact, core.detector = test, test.detector
-    core.process_batch(rec.stamps, rec.q, rec.qd, rec.current)
+    test = _recorded_test(bundled, spread, rec)
     f = np.array([r[1] for r in test.records])
     held, reversal = f[:, :, FEATURES.index("held")], f[:, :, FEATURES.index("reversal")]
     moving_arm = np.abs(rec.qd).max(axis=1) >= 0.01
