@@ -276,7 +276,7 @@ def init_friction_least_squares(net: ZooModel, robot: RobotModel, ds: Dataset,
     return coefs
 
 
-COULOMB_SCALES = (1.0, 0.25, 0.1)  # candidate factors on the Coulomb velocity scale eps (friction_select)
+COULOMB_SCALES = (1.0, 0.25, 0.1, 4.0)  # candidate factors on the Coulomb velocity scale eps (friction_select)
 SELECT_MARGIN = 0.05  # another friction structure than the configured one must lower the validation loss by this share
 
 

@@ -73,8 +73,8 @@ def test_least_squares_start_picks_the_friction_the_data_show(tmp_path: Path) ->
     0 at rest): the held levels and the 0.026 rad/s transition of the configured start then miss
     every reversal (measured: another trajectory's mean R² 0.979, wrist 1 0.962, configured;
     0.995, every joint >= 0.99, selected). Its bristle friction holds at rest like the real UR10e's:
-    the configured structure is kept there, the same start to 1e-3 in R². Fails on the base
-    commit (no ``friction_select``, no ``structure`` in the fit's record)."""
+    the hold is kept there (with a 4x smoother transition, the bristles' presliding: R² 0.9926 ->
+    0.9934). Fails on the base commit (no ``friction_select``, no ``structure`` in the fit's record)."""
     robot = load_robot("ur10e")
     for bristle in (None, 3e-4):
         plant = make_plant("ur10e", 0, bristle=bristle)
@@ -84,7 +84,7 @@ def test_least_squares_start_picks_the_friction_the_data_show(tmp_path: Path) ->
                                                        friction_select=select), robot)
                 for select in (True, False)}
         structure = fits[True].metrics["friction_init"]["structure"]
-        assert len(structure["tried"]) == 6 and "structure" not in fits[False].metrics["friction_init"]
+        assert len(structure["tried"]) == 8 and "structure" not in fits[False].metrics["friction_init"]
         r2 = {select: evaluate_dataset(fit.model, other) for select, fit in fits.items()}
         assert fits[True].model.net.config.friction_hold is structure["friction_hold"]
         if bristle is None:
@@ -100,5 +100,5 @@ def test_least_squares_start_picks_the_friction_the_data_show(tmp_path: Path) ->
             assert loaded.net.config.friction_hold is False
             assert np.allclose(evaluate_dataset(loaded, other).r2, r2[True].r2)  # the file predicts the same
         else:
-            assert structure["friction_hold"] and structure["coulomb_scale"] == 1, structure
-            assert abs(r2[True].r2_mean - r2[False].r2_mean) < 1e-3
+            assert structure["friction_hold"], structure  # held at rest: the hold stays
+            assert r2[True].r2_mean >= r2[False].r2_mean - 1e-3, (r2[True].r2, r2[False].r2)

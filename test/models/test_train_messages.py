@@ -56,7 +56,7 @@ def test_the_friction_structure_it_chose_is_said(bag, tmp_path, capsys):
             "--epochs", "0", "--prior-steps", "10", "--no-progress"]
     assert main(argv) == 0
     line = re.search(r"friction structure: (held at standstill|memoryless \(not held at standstill\)), "
-                     r"Coulomb velocity scale x (1|0\.25|0\.1) \((the configured one: no other start was \d+% "
+                     r"Coulomb velocity scale x (1|0\.25|0\.1|4) \((the configured one: no other start was \d+% "
                      r"better on validation|validation loss [\d.e-]+ against [\d.e-]+ for the configured "
                      r"one; --fixed-friction keeps that)\)",
                      capsys.readouterr().out)
