@@ -365,10 +365,20 @@ def _joint_least_squares(columns: list[np.ndarray], term_columns: list[np.ndarra
     ridge[:, sum(sizes):] = np.sqrt(RIDGE * n * N) * np.eye(m)
     lower = np.concatenate([np.zeros(sum(sizes)), *[lo for lo, _ in term_bounds]])
     upper = np.concatenate([np.full(sum(sizes), np.inf), *[hi for _, hi in term_bounds]])
-    # the same bounded problem on its triangular factor: ||M x - rhs|| = ||R11 x - r12|| + const
-    R = np.linalg.qr(np.column_stack([np.concatenate([A, ridge]), np.concatenate([b, np.zeros(m)])]), mode="r")
+    # the same bounded problem on its triangular factor: ||M x - rhs|| = ||R11 x - r12|| + const;
+    # each joint's rows first (its own columns and the shared ones), then the stacked factors
     k = A.shape[1]
-    fit = lsq_linear(R[:k, :k], R[:k, k], bounds=(lower * scale, upper * scale), method="trf", lsmr_tol="auto")
+    blocks, col = [np.column_stack([ridge, np.zeros(m)])], 0
+    for j, size in enumerate(sizes):
+        rows = slice(j * N, (j + 1) * N)
+        keep = np.r_[col:col + size, sum(sizes):k]
+        R_j = np.linalg.qr(np.column_stack([A[rows][:, keep], b[rows]]), mode="r")
+        full = np.zeros((R_j.shape[0], k + 1))
+        full[:, np.r_[keep, k]] = R_j
+        blocks.append(full)
+        col += size
+    R = np.linalg.qr(np.concatenate(blocks), mode="r")
+    fit = lsq_linear(R[:k, :k], R[:k, k], bounds=(lower * scale, upper * scale), method="bvls")
     x = fit.x / scale
     out, col = [], 0
     for size in sizes:
