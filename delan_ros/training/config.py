@@ -24,8 +24,8 @@ class TrainConfig:
     lam: float = 1.0  # weight of the kinematic loss (kf / jf models)
     prior_steps: int = 1500  # Adam steps fitting the DeLaN heads to the nominal model first
     friction_init: bool = True  # start friction / motor parameters from a least-squares fit
-    friction_select: bool = True  # that start tries friction held at standstill or not and three Coulomb
-    #                               velocity scales, keeps the best on validation (trainer.select_friction_structure)
+    friction_select: bool = True  # that start tries friction held at standstill or not and each Coulomb
+    #                               velocity scale of trainer.COULOMB_SCALES, keeps the best on validation
     threads: int = 1  # torch CPU threads (1: fastest on a shared 2-core machine)
     max_minutes: float = 8.0  # cap of the main loop, in minutes of ``cap_clock``
     cap_clock: str = "wall"  # "wall": wall-clock time; "cpu": this process's CPU time (same epochs on a loaded machine)

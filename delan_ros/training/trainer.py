@@ -351,33 +351,32 @@ def _joint_least_squares(columns: list[np.ndarray], term_columns: list[np.ndarra
     sizes = [A.shape[1] for A in columns]
     shared = np.concatenate(term_columns, axis=2)  # (N, n, m)
     m = shared.shape[2]
-    A = np.zeros((n * N, sum(sizes) + m))
-    col = 0
-    for j, block in enumerate(columns):
-        A[j * N:(j + 1) * N, col:col + sizes[j]] = block * w[j]
-        A[j * N:(j + 1) * N, sum(sizes):] = shared[:, j, :] * w[j]
-        col += sizes[j]
-    b = (target * w).T.reshape(-1)
-    scale = np.sqrt((A ** 2).mean(0))
+    f, k = sum(sizes), sum(sizes) + m
+    starts = np.cumsum([0, *sizes])
+    # joint j's rows: its own columns and the shared ones (the other joints' columns are 0 there)
+    blocks = [np.column_stack([columns[j], shared[:, j, :], target[:, j]]) * w[j] for j in range(n)]
+    square = np.zeros(k)  # column sums of squares over all n N rows, for the unit-RMS scale
+    for j, block in enumerate(blocks):
+        sq = (block[:, :-1] ** 2).sum(0)
+        square[starts[j]:starts[j + 1]] += sq[:sizes[j]]
+        square[f:] += sq[sizes[j]:]
+    scale = np.sqrt(square / (n * N))
     scale = np.maximum(scale, 1e-6 * scale.max())  # columns that are numerically 0 stay at 0
-    A /= scale
-    ridge = np.zeros((m, A.shape[1]))
-    ridge[:, sum(sizes):] = np.sqrt(RIDGE * n * N) * np.eye(m)
-    lower = np.concatenate([np.zeros(sum(sizes)), *[lo for lo, _ in term_bounds]])
-    upper = np.concatenate([np.full(sum(sizes), np.inf), *[hi for _, hi in term_bounds]])
-    # the same bounded problem on its triangular factor: ||M x - rhs|| = ||R11 x - r12|| + const;
-    # each joint's rows first (its own columns and the shared ones), then the stacked factors
-    k = A.shape[1]
-    blocks, col = [np.column_stack([ridge, np.zeros(m)])], 0
-    for j, size in enumerate(sizes):
-        rows = slice(j * N, (j + 1) * N)
-        keep = np.r_[col:col + size, sum(sizes):k]
-        R_j = np.linalg.qr(np.column_stack([A[rows][:, keep], b[rows]]), mode="r")
+    lower = np.concatenate([np.zeros(f), *[lo for lo, _ in term_bounds]])
+    upper = np.concatenate([np.full(f, np.inf), *[hi for _, hi in term_bounds]])
+    # the bounded problem on its triangular factor, ||M x - rhs|| = ||R11 x - r12|| + const: each
+    # joint's block first, then the stacked factors with the ridge rows
+    ridge = np.zeros((m, k + 1))
+    ridge[:, f:k] = np.sqrt(RIDGE * n * N) * np.eye(m)
+    factors = [ridge]
+    for j, block in enumerate(blocks):
+        keep = np.r_[starts[j]:starts[j + 1], f:k]
+        block[:, :-1] /= scale[keep]
+        R_j = np.linalg.qr(block, mode="r")
         full = np.zeros((R_j.shape[0], k + 1))
         full[:, np.r_[keep, k]] = R_j
-        blocks.append(full)
-        col += size
-    R = np.linalg.qr(np.concatenate(blocks), mode="r")
+        factors.append(full)
+    R = np.linalg.qr(np.concatenate(factors), mode="r")
     fit = lsq_linear(R[:k, :k], R[:k, k], bounds=(lower * scale, upper * scale), method="bvls")
     x = fit.x / scale
     out, col = [], 0
@@ -530,14 +529,14 @@ def train_model(ds: Dataset, config: TrainConfig, robot: RobotModel) -> TrainRes
     if spec.external != "none" and config.model_config.kin_prior == "pretrain":
         prior_logs.update(pretrain_kinematics(net, tr, config.prior_steps, seed=config.seed))
     friction_init: dict[str, Any] = {}
-    if config.friction_init and config.friction_select:
-        friction_init = select_friction_structure(net, robot, train_ds, _presliding_np(train_ds, net, delta),
-                                                  va, weight, config.lam, seq_va)
-        config = replace(config, model_config=replace(config.model_config,
-                                                      friction_hold=net.config.friction_hold))
-    elif config.friction_init:
-        friction_init = init_friction_least_squares(net, robot, train_ds,
-                                                    _presliding_np(train_ds, net, delta))
+    if config.friction_init:
+        z = _presliding_np(train_ds, net, delta)
+        if config.friction_select:
+            friction_init = select_friction_structure(net, robot, train_ds, z, va, weight, config.lam, seq_va)
+            config = replace(config, model_config=replace(config.model_config,
+                                                          friction_hold=net.config.friction_hold))
+        else:
+            friction_init = init_friction_least_squares(net, robot, train_ds, z)
     if config.epochs == 0 and not friction_init:
         raise ValueError(f"model '{spec.name}' has no least-squares start: epochs 0 would leave it "
                          "untrained")
