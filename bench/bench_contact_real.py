@@ -95,6 +95,17 @@ def fresh_core(model, config: EstimatorConfig) -> EstimatorCore:
     return EstimatorCore(model, config)
 
 
+def p99(x: np.ndarray) -> float | None:
+    """99th percentile, None for no samples (a selection of runs without well-conditioned ones)."""
+    return float(np.percentile(x, 99)) if x.size else None
+
+
+def rmse_xyz(err: list[np.ndarray]) -> list[float | None]:
+    """RMSE per axis of the stacked errors, None per axis for no samples."""
+    e = np.concatenate(err)
+    return np.sqrt(np.mean(e ** 2, axis=0)).tolist() if e.size else [None] * 3
+
+
 def rises(flags: np.ndarray) -> np.ndarray:
     return np.flatnonzero(flags & ~np.concatenate([[False], flags[:-1]]))
 
@@ -142,9 +153,9 @@ def run(model_file: str, runs: list[tuple[int, Path]], seeds: list[int], config:
     gd = np.concatenate([g for _, g in free_f])
     results["contact_free"] = {
         "seconds": seconds, "events": free_events, "events_per_hour": free_events / seconds * 3600,
-        "force_p99_well_conditioned": float(np.percentile(fn[gd], 99)),
-        "force_max_well_conditioned": float(fn[gd].max()),
-        "force_p99_ill_conditioned": float(np.percentile(fn[~gd], 99)) if (~gd).any() else None,
+        "force_p99_well_conditioned": p99(fn[gd]),
+        "force_max_well_conditioned": float(fn[gd].max()) if gd.any() else None,
+        "force_p99_ill_conditioned": p99(fn[~gd]),
         "force_max_ill_conditioned": float(fn[~gd].max()) if (~gd).any() else None,
         "well_conditioned_share": float(gd.mean())}
     for force in forces:
@@ -172,10 +183,9 @@ def run(model_file: str, runs: list[tuple[int, Path]], seeds: list[int], config:
                 quiet.append(np.linalg.norm(out.wrench[~window & good, :3], axis=1))
         level = {"false_events": false,
                  "false_per_hour": false / (seconds * len(seeds)) * 3600,
-                 "wrench_rmse_xyz": np.sqrt(np.mean(np.concatenate(err) ** 2, axis=0)).tolist(),
-                 "wrench_rmse_flagged_xyz": np.sqrt(np.mean(np.concatenate(err_on) ** 2, axis=0))
-                 .tolist(), "wrench_flagged_samples": int(sum(len(e) for e in err_on)),
-                 "force_p99_no_push": float(np.percentile(np.concatenate(quiet), 99))}
+                 "wrench_rmse_xyz": rmse_xyz(err), "wrench_rmse_flagged_xyz": rmse_xyz(err_on),
+                 "wrench_flagged_samples": int(sum(len(e) for e in err_on)),
+                 "force_p99_no_push": p99(np.concatenate(quiet))}
         for part, sel in (("rest", lambda r: not r["moving"]), ("moving", lambda r: r["moving"]),
                           ("all", lambda r: True)):
             obs = [r for r in rows if r["observable"] and sel(r)]
@@ -251,10 +261,15 @@ def main() -> None:
     res["hand_pushes"] = hand_pushes(args.model, root, config)
     res["seconds_wall"] = time.time() - start
     cf = res["contact_free"]
+
+    def num(x: float | None, fmt: str = ".1f") -> str:
+        return "-" if x is None else format(x, fmt)
+
     print(f"{len(runs)} runs, {cf['seconds']:.0f} s; contact-free: {cf['events']} events "
-          f"({cf['events_per_hour']:.1f}/h), |F| p99 {cf['force_p99_well_conditioned']:.1f} N "
+          f"({cf['events_per_hour']:.1f}/h), |F| p99 {num(cf['force_p99_well_conditioned'])} N "
           f"(well conditioned, {100 * cf['well_conditioned_share']:.0f} % of samples), "
-          f"ill-conditioned p99 {cf['force_p99_ill_conditioned']} max {cf['force_max_ill_conditioned']}")
+          f"ill-conditioned p99 {num(cf['force_p99_ill_conditioned'])} "
+          f"max {num(cf['force_max_ill_conditioned'])}")
     print("| force | rest: detected / observable (delay p50) | moving | false events (per h) | "
           "wrench RMSE x / y / z [N] | \\|F\\| p99 no push [N] |")
     for f, lv in res["levels"].items():
@@ -263,9 +278,9 @@ def main() -> None:
                     f"({lv[p]['delay_ms_p50'] or float('nan'):.0f} ms, {lv[p]['split']} split)")
         print(f"| {f} N | {cell('rest')} | {cell('moving')} | {lv['false_events']} "
               f"({lv['false_per_hour']:.1f}) | "
-              + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_xyz"]) + " (flagged: "
-              + " / ".join(f"{x:.2f}" for x in lv["wrench_rmse_flagged_xyz"]) + ")"
-              + f" | {lv['force_p99_no_push']:.1f} |")
+              + " / ".join(num(x, ".2f") for x in lv["wrench_rmse_xyz"]) + " (flagged: "
+              + " / ".join(num(x, ".2f") for x in lv["wrench_rmse_flagged_xyz"]) + ")"
+              + f" | {num(lv['force_p99_no_push'])} |")
     for h in res["hand_pushes"]:
         print(f"{h['run']}: {len(h['events'])} events {h['events']}")
     if args.json:

@@ -59,3 +59,16 @@ def test_a_run_selection_keeps_each_runs_number() -> None:
     assert selected(runs, "") == list(enumerate(runs))
     assert selected(runs, "p5,joint") == [(3, runs[3]), (4, runs[4])]
     assert selected(runs, "nothing") == []
+
+
+def test_a_selection_without_well_conditioned_samples_is_scored() -> None:
+    """The joint-wise runs of joints 1 and 2 stay singular throughout: a selection of them has no
+    well-conditioned sample, whose percentiles and RMSE are None (before: an IndexError)."""
+    import numpy as np
+
+    sys.path.insert(0, str(REPO / "bench"))
+    from bench_contact_real import p99, rmse_xyz
+
+    assert p99(np.zeros(0)) is None and rmse_xyz([np.zeros((0, 3))]) == [None] * 3
+    assert p99(np.arange(101.0)) == 99.0
+    assert rmse_xyz([np.full((2, 3), 3.0), np.full((2, 3), -1.0)]) == [np.sqrt(5.0)] * 3
