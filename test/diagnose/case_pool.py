@@ -5,7 +5,9 @@ seconds to tens of seconds. So when the first diagnosis test starts, every case 
 tests ask for is handed to worker processes (spawned: no forked torch or BLAS state), one per
 core; they run while the other diagnosis tests do, and a test that asks for its case waits for it
 and asserts on the result (an error in a case is raised in its own test). ``DELAN_TEST_WORKERS=1``
-(or one core) computes each case in the test process when its test asks.
+(or one core) computes each case in the test process when its test asks, and so does a
+pytest-xdist worker (pytest.ini: the workers already use every core; a pool of each would compute
+every collected case in every worker, and keep running beside the real-time tests).
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import multiprocessing
 import os
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor, ProcessPoolExecutor
-from functools import partial
+from functools import cache, partial
 from typing import Any
 
 import pytest
@@ -55,9 +57,12 @@ class CasePool:
     def __init__(self, items: Iterable[pytest.Item]) -> None:
         keys = list(dict.fromkeys(k for k in map(case_key, items) if k is not None))
         workers = min(len(keys), os.cpu_count() or 1, int(os.environ.get("DELAN_TEST_WORKERS", "2")))
+        if os.environ.get("PYTEST_XDIST_WORKER"):
+            workers = 1
         self._pool: Executor | None = None
         if workers <= 1:
-            self._results: dict[Key, Callable[[], Diagnosed]] = {k: partial(diagnosed, k) for k in keys}
+            self._results: dict[Key, Callable[[], Diagnosed]] = {k: cache(partial(diagnosed, k))
+                                                                 for k in keys}
             return
         self._pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
         self._results = {k: self._pool.submit(diagnosed, k).result for k in keys}

@@ -262,6 +262,7 @@ def test_fixture_source_plays_the_trajectory_as_a_simulated_unit(excite14: Path,
         StreamSource.from_trajectory(bad, "ur10e")
 
 
+@pytest.mark.realtime
 def test_rtde_serve_plays_a_trajectory_file(excite14: Path, capsys) -> None:
     from delan_ros.rtde.fixture import free_loopback_host
 

@@ -107,6 +107,7 @@ def test_import_records_the_robot(shared_dir, tmp_path):
     assert read_bag_metadata(out) == {"robot": "ur5e"}
 
 
+@pytest.mark.realtime
 def test_rtde_record_records_the_named_robot_only(tmp_path):
     from delan_ros.rtde.fixture import ServerProcess, free_loopback_host
     from delan_ros.rtde.record import record
