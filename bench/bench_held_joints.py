@@ -20,6 +20,7 @@ import numpy as np
 
 from delan_ros.data.importers import import_csv
 from delan_ros.estimation.core import EstimatorConfig, load_estimator_params, make_model
+from delan_ros.metrics import r2
 from delan_ros.resources import params_path, resource_dir
 
 from bench_contact_real import fresh_core
@@ -29,10 +30,10 @@ MOVING_SPEED = 0.05  # [rad/s]
 
 
 def explained(r: np.ndarray, columns: list[np.ndarray]) -> float:
-    """R² of the least-squares fit of ``r`` on a constant and ``columns``."""
+    """R² (delan_ros.metrics) of the least-squares fit of ``r`` on a constant and ``columns``."""
     A = np.stack([np.ones_like(r), *columns], axis=1)
     coef, *_ = np.linalg.lstsq(A, r, rcond=None)
-    return float(1.0 - np.var(r - A @ coef) / np.var(r))
+    return float(r2(r[:, None], (A @ coef)[:, None])[0])
 
 
 def bases(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> dict[str, list[np.ndarray]]:
